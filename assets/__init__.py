@@ -1,0 +1,1 @@
+"""Robot and room models (MJCF) and the data tables of the paper (semantics, vocabularies)."""

@@ -1,0 +1,14 @@
+"""cye: interactive multi-modal programming of a Cye vacuum robot (Iba, Paredis, Khosla).
+
+Importing `cye` registers the Gymnasium environments ``cye/Vacuum-v0``, ``cye/Goto-v0`` and
+``cye/Interactive-v0``; the stages of the paper's Figure 1 live in `cye.recognition`,
+`cye.intention`, `cye.execution` and `cye.envs`, their shared types in `cye.types`.
+"""
+
+from cye.registration import register_envs
+
+__version__ = "0.1.0"
+
+register_envs()
+
+__all__ = ["__version__", "register_envs"]

@@ -1,0 +1,1 @@
+"""The Cye world: MuJoCo model, Gymnasium envs, and the primitive controllers."""

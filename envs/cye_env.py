@@ -1,0 +1,538 @@
+"""CyeEnv: the Cye in its room, driven by the primitives of Table 3 (a Gymnasium env).
+
+A step is one decision period (0.2 s = the paper's 5 Hz by default): the active primitive's
+controller runs at the control rate, MuJoCo simulates, and the robot's senses update
+(encoders -> odometry, wheel speed and effort -> bumper, nozzle -> coverage grid). A new
+primitive replaces the active one: the env obeys, arbitration is `cye.execution`'s job.
+Vacuum is a switch, not a motion, so it does not displace the active motion primitive.
+
+Step order follows Gymnasium's v5 MuJoCo envs: simulate -> observe -> reward. Seeds reach the
+episode only through `self.np_random` (start pose noise, odometry calibration, random
+obstacles), so ``reset(seed=s)`` reproduces an episode exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from cye.envs import world as W
+from cye.envs.action_space import ActionBounds, native_action_space, to_primitive
+from cye.envs.bumper import BumpDetector
+from cye.envs.controllers import (
+    AreaCoverageController,
+    Controller,
+    DriveLimits,
+    GotoController,
+    Sense,
+    StopController,
+    TimedVelocityController,
+)
+from cye.envs.coverage_grid import CoverageGrid
+from cye.envs.drive import DiffDrive, max_turn_rate
+from cye.envs.navigation import Navigator
+from cye.envs.odometry import Odometry
+from cye.types import (
+    PRIMITIVE_TYPES,
+    AreaCoverage,
+    Continue,
+    GoHome,
+    Goto,
+    Move,
+    Pose,
+    Primitive,
+    PrimitiveStatus,
+    Stop,
+    Turn,
+    Vacuum,
+)
+
+#: Names of the observation's "primitive" index; 0 means nothing is active.
+ACTIVE_NAMES = ("idle",) + tuple(cls.kind for cls in PRIMITIVE_TYPES[1:])
+_OPTION_KEYS = {"room", "obstacles", "random_obstacles", "start"}
+
+
+class CyeEnv(gym.Env):
+    """The Cye vacuum robot in a furnished room; actions are primitives (see module doc)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(
+        self,
+        room: str = "living_room",
+        decision_period: float = 0.2,
+        control_rate: float = 50.0,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 400,
+        camera: str = "top",
+        wheel_radius_error: float = 0.003,
+        wheel_base_error: float = 0.005,
+        encoder_noise: float = 5e-5,
+        start_noise: float = 0.03,
+        include_coverage_map: bool = False,
+        coverage_cell: float = 0.25,
+        range_sensors: bool = False,
+        n_range_beams: int = 5,
+        vacuum_width: float = 0.30,
+        lane_width: float = 0.165,
+        inflation: float = 0.25,
+        cruise_speed: float = 0.6,
+        max_unknown_obstacles: int = 4,
+        trajectory_length: int = 20000,
+    ) -> None:
+        if decision_period <= 0 or control_rate <= 0:
+            raise ValueError("decision_period and control_rate must be positive")
+        if camera not in ("top", "chase", "map"):
+            raise ValueError(f"camera must be 'top', 'chase' or 'map', got {camera!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+        if not 0.0 < cruise_speed <= W.TOP_SPEED:
+            raise ValueError(f"cruise_speed must be in (0, {W.TOP_SPEED}], got {cruise_speed}")
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = width, height, camera
+        self.decision_period = decision_period
+        self.control_rate = control_rate
+        self.calibration = (wheel_radius_error, wheel_base_error, encoder_noise)
+        self.start_noise = start_noise
+        self.include_coverage_map = include_coverage_map
+        self.coverage_cell = coverage_cell
+        self.range_sensors = range_sensors
+        self.n_range_beams = n_range_beams
+        self.vacuum_width = vacuum_width
+        self.lane_width = lane_width
+        self.inflation = inflation
+        self.limits = DriveLimits(cruise=cruise_speed)
+        self.max_unknown_obstacles = max_unknown_obstacles
+        self.trajectory_length = trajectory_length
+        self._renderer: mujoco.Renderer | None = None
+        self._build(W.Room.load(room))
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / decision_period)))
+
+    # ------------------------------------------------------------------ construction
+    def _build(self, room: W.Room) -> None:
+        """Compile the world for `room` and derive everything that depends on it."""
+        self.world = W.build_world(room, self.max_unknown_obstacles, self.range_sensors,
+                                   self.n_range_beams)
+        m = self.model = self.world.model
+        self.data = mujoco.MjData(m)
+        self.dt_physics = float(m.opt.timestep)
+        self.substeps = max(1, int(round(1.0 / (self.control_rate * self.dt_physics))))
+        self.dt_control = self.substeps * self.dt_physics
+        self.ticks = max(1, int(round(self.decision_period / self.dt_control)))
+        self.known_map = W.known_occupancy(self.world)
+        self.nav = Navigator(self.known_map, inflation=self.inflation)
+        self.coverage = CoverageGrid(self.known_map, self.vacuum_width)
+        self.odometry = Odometry(W.WHEEL_RADIUS, W.WHEEL_BASE)
+        torque = float(m.actuator_forcerange[0, 1])
+        self.bumper = BumpDetector(torque_limit=torque)
+        self.drive = DiffDrive(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED)
+        self.bounds = ActionBounds(room.size[0], room.size[1], W.TOP_SPEED,
+                                   max_turn_rate(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED))
+        self.action_space = native_action_space(self.bounds)
+        self.observation_space = self._make_observation_space()
+        self._sensor = {name: self.world.sensor_adr(name) for name in (
+            "left_encoder", "right_encoder", "left_speed", "right_speed", "left_effort",
+            "right_effort")}
+        self._range_adr = [self.world.sensor_adr(n) for n in self.world.range_sensor_names]
+        self._root_qpos = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root")])
+        self._nozzle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "nozzle")
+        robot_root = self.world.body("cye")
+        self._robot_geom = np.array([m.body_rootid[m.geom_bodyid[g]] == robot_root
+                                     for g in range(m.ngeom)])
+        self._floor_geom = self.world.geom("floor")
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self._controller: Controller | None = None
+        self._unknown: list[tuple[float, float, float, float]] = []
+
+    def _make_observation_space(self) -> spaces.Dict:
+        w, h = self.world.room.size
+        obs: dict[str, spaces.Space] = {
+            "pose": spaces.Box(np.array([-1.0, -1.0, -math.pi]), np.array([w + 1, h + 1, math.pi]),
+                               dtype=np.float64),
+            "velocity": spaces.Box(np.array([-2.0, -10.0]), np.array([2.0, 10.0]), dtype=np.float64),
+            "vacuum": spaces.Discrete(2),
+            "bumper": spaces.Discrete(2),
+            "primitive": spaces.Discrete(len(ACTIVE_NAMES)),
+            "status": spaces.Discrete(len(PrimitiveStatus)),
+        }
+        if self.include_coverage_map:
+            ny = int(math.ceil(h / self.coverage_cell))
+            nx = int(math.ceil(w / self.coverage_cell))
+            obs["coverage"] = spaces.Box(0.0, 1.0, (ny, nx), dtype=np.float32)
+        if self.range_sensors:
+            obs["range"] = spaces.Box(0.0, 5.0, (self.n_range_beams,), dtype=np.float64)
+        return spaces.Dict(obs)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode. Options: ``room`` (name), ``obstacles`` (list of
+        {x, y, half_x, half_y} boxes not on the known map), ``random_obstacles`` (how many
+        to scatter), ``start`` ((x, y, theta); default: the dock)."""
+        options = dict(options or {})
+        unknown_keys = set(options) - _OPTION_KEYS
+        if unknown_keys:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown_keys)}; known: {sorted(_OPTION_KEYS)}")
+        room = None
+        if "room" in options and options["room"] != self.world.room.name:
+            room = W.Room.load(options["room"])  # raises before any state changes
+        obstacles = self._parse_obstacles(options.get("obstacles", ()), room or self.world.room)
+        start = self._parse_start(options.get("start"), room or self.world.room)
+        n_random = options.get("random_obstacles", 0)
+        if not isinstance(n_random, int | np.integer) or n_random < 0 or (
+                n_random + len(obstacles) > self.max_unknown_obstacles):
+            raise ValueError(f"options['random_obstacles']={n_random!r} must be an int >= 0 and, "
+                             f"with the {len(obstacles)} given, fit the "
+                             f"{self.max_unknown_obstacles} obstacle slots")
+        super().reset(seed=seed)
+        if room is not None:
+            self._build(room)
+        rng = self.np_random
+
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        if start is None:
+            dx, dy, dth = self.world.room.dock
+            noise = self.start_noise * rng.standard_normal(3) * np.array([1.0, 1.0, 0.5])
+            start = (dx + noise[0], dy + noise[1], dth + noise[2])
+        x, y, th = start
+        q = self._root_qpos
+        d.qpos[q:q + 3] = (x, y, 0.001)
+        d.qpos[q + 3:q + 7] = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
+        obstacles = obstacles + self._random_obstacles(n_random, (x, y), obstacles)
+        W.place_unknown_obstacles(self.world, d, obstacles)
+        self._unknown = obstacles
+        mujoco.mj_forward(m, d)
+        mujoco.mj_step(m, d, nstep=int(0.2 / self.dt_physics))  # settle onto the floor
+
+        self.odometry.calibrate(rng, *self.calibration)
+        tx, ty, tth = self._true_pose()
+        s = self._sensor
+        self.odometry.reset(tx, ty, tth, d.sensordata[s["left_encoder"]], d.sensordata[s["right_encoder"]])
+        self.bumper.reset()
+        self.drive.reset()
+        self.nav.reset()
+        self.coverage.reset()
+        self.vacuum_on = False
+        self.time = 0.0
+        self._controller = None
+        self._active = 0
+        self._status = PrimitiveStatus.IDLE
+        self._error: str | None = None
+        self._bumped_step = False
+        self._collided_step = False
+        self.collisions = 0
+        self.bumps = 0
+        self.true_trajectory: deque[tuple[float, float, float]] = deque(maxlen=self.trajectory_length)
+        self.odometry_trajectory: deque[tuple[float, float, float]] = deque(maxlen=self.trajectory_length)
+        self._record()
+        return self._observation(), self._info(0.0, [])
+
+    def step(self, action: object) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """Run one decision period with `action` (a primitive or a native OneOf action)."""
+        primitive = to_primitive(action, self.bounds)  # raises before any state changes
+        events: list[dict[str, Any]] = []
+        self._apply(primitive, events)
+        self._bumped_step = False
+        self._collided_step = False
+        self._simulate(events)
+        obs = self._observation()
+        cleaned = self.coverage.take_newly_cleaned()
+        info = self._info(cleaned, events)
+        reward = self._reward(cleaned, info)
+        return obs, reward, self._terminated(info), False, info
+
+    # ------------------------------------------------------------------ primitives
+    def _apply(self, p: Primitive, events: list[dict[str, Any]]) -> None:
+        if isinstance(p, Continue):
+            return
+        if isinstance(p, Vacuum):
+            self.vacuum_on = p.on
+            events.append({"kind": "vacuum", "status": "succeeded", "on": p.on})
+            return
+        if self._controller is not None and self._status is PrimitiveStatus.RUNNING:
+            events.append({"kind": self._controller.name, "status": "replaced"})
+        s = self._sense(False)
+        if isinstance(p, Stop):
+            ctrl: Controller = StopController()
+        elif isinstance(p, Goto):
+            ctrl = GotoController((p.x, p.y), s, self.nav, self.limits)
+        elif isinstance(p, GoHome):
+            dx, dy, dth = self.world.room.dock
+            ctrl = GotoController((dx, dy), s, self.nav, self.limits, final_heading=dth)
+            ctrl.name = "gohome"
+        elif isinstance(p, AreaCoverage):
+            ctrl = AreaCoverageController(p, s, self.nav, self.limits, self.lane_width,
+                                          W.NOZZLE_OFFSET)
+        else:
+            assert isinstance(p, Move | Turn)
+            ctrl = TimedVelocityController(p, s, self.limits)
+        self._controller = ctrl
+        self._active = type(p).index
+        self._status = ctrl.status
+        self._error = ctrl.error
+        if ctrl.status is PrimitiveStatus.FAILED:
+            events.append({"kind": p.kind, "status": "failed", "error": ctrl.error})
+
+    def _sense(self, bumped: bool) -> Sense:
+        o = self.odometry
+        return Sense(o.x, o.y, o.theta, o.v, o.omega, self.time, bumped)
+
+    def _simulate(self, events: list[dict[str, Any]]) -> None:
+        m, d = self.model, self.data
+        sd = d.sensordata
+        s = self._sensor
+        le, re_, ls, rs, lf, rf = (s["left_encoder"], s["right_encoder"], s["left_speed"],
+                                   s["right_speed"], s["left_effort"], s["right_effort"])
+        bumped = False
+        for _ in range(self.ticks):
+            ctrl = self._controller
+            if ctrl is not None and self._status is PrimitiveStatus.RUNNING:
+                v, omega = ctrl.tick(self._sense(bumped), self.dt_control)
+                brake = ctrl.braking
+                if ctrl.status is not PrimitiveStatus.RUNNING:
+                    self._status = ctrl.status
+                    self._error = ctrl.error
+                    events.append({"kind": ctrl.name, "status": self._status.name.lower(),
+                                   "error": ctrl.error})
+            else:
+                v, omega, brake = 0.0, 0.0, True
+            left, right = self.drive.wheel_speeds(v, omega, self.dt_control, brake)
+            d.ctrl[0] = left
+            d.ctrl[1] = right
+            mujoco.mj_step(m, d, nstep=self.substeps)
+            self.time += self.dt_control
+            self.odometry.update(sd[le], sd[re_], self.dt_control)
+            bumped = self.bumper.update((left, right), (sd[ls], sd[rs]), (sd[lf], sd[rf]),
+                                        self.dt_control)
+            if bumped:
+                self._bumped_step = True
+                self.bumps += 1
+            if self.vacuum_on:
+                self._stamp_nozzle()
+            if d.ncon:
+                self._check_collision()
+        self._record()
+
+    def _stamp_nozzle(self) -> None:
+        d = self.data
+        pos = d.site_xpos[self._nozzle]
+        mat = d.site_xmat[self._nozzle]
+        # the nozzle spans the wagon's local y axis (second column of the rotation)
+        ax, ay = mat[1], mat[4]
+        norm = math.hypot(ax, ay) or 1.0
+        self.coverage.stamp(pos[0], pos[1], ax / norm, ay / norm)
+
+    def _check_collision(self) -> None:
+        d = self.data
+        n = d.ncon
+        g1 = d.contact.geom1[:n]
+        g2 = d.contact.geom2[:n]
+        robot1, robot2 = self._robot_geom[g1], self._robot_geom[g2]
+        hit = (robot1 & ~robot2 & (g2 != self._floor_geom)) | (robot2 & ~robot1 & (g1 != self._floor_geom))
+        if hit.any():
+            if not self._collided_step:
+                self.collisions += 1
+            self._collided_step = True
+
+    # ------------------------------------------------------------------ observation
+    def _true_pose(self) -> tuple[float, float, float]:
+        q = self._root_qpos
+        qw, qz = self.data.qpos[q + 3], self.data.qpos[q + 6]
+        qx, qy = self.data.qpos[q + 4], self.data.qpos[q + 5]
+        yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        return float(self.data.qpos[q]), float(self.data.qpos[q + 1]), yaw
+
+    @property
+    def true_pose(self) -> Pose:
+        """Ground-truth pose from the simulator (the robot itself only knows its odometry)."""
+        x, y, th = self._true_pose()
+        return Pose(x, y, th, self.time)
+
+    @property
+    def odometry_pose(self) -> Pose:
+        """The robot's dead-reckoning pose estimate."""
+        o = self.odometry
+        return Pose(o.x, o.y, o.theta, self.time)
+
+    def _record(self) -> None:
+        self.true_trajectory.append(self._true_pose())
+        o = self.odometry
+        self.odometry_trajectory.append((o.x, o.y, o.theta))
+
+    def _observation(self) -> dict[str, Any]:
+        o = self.odometry
+        space = self.observation_space["pose"]
+        pose = np.clip(np.array([o.x, o.y, o.theta]), space.low, space.high)
+        vel = np.clip(np.array([o.v, o.omega]), -np.array([2.0, 10.0]), np.array([2.0, 10.0]))
+        obs: dict[str, Any] = {
+            "pose": pose,
+            "velocity": vel,
+            "vacuum": int(self.vacuum_on),
+            "bumper": int(self._bumped_step),
+            "primitive": int(self._active),
+            "status": int(self._status),
+        }
+        if self.include_coverage_map:
+            obs["coverage"] = self.coverage_map()
+        if self.range_sensors:
+            r = np.array([self.data.sensordata[a] for a in self._range_adr])
+            obs["range"] = np.where(r < 0, 5.0, np.clip(r, 0.0, 5.0))
+        return obs
+
+    def coverage_map(self) -> np.ndarray:
+        """Cleaned fraction of each `coverage_cell`-sized square of the room (float32)."""
+        cov = self.coverage
+        k = max(1, int(round(self.coverage_cell / cov.resolution)))
+        ny, nx = self.observation_space["coverage"].shape if self.include_coverage_map else (
+            int(math.ceil(cov.cleaned.shape[0] / k)), int(math.ceil(cov.cleaned.shape[1] / k)))
+        padded = np.zeros((ny * k, nx * k), dtype=np.float32)
+        free = np.zeros_like(padded)
+        padded[: cov.cleaned.shape[0], : cov.cleaned.shape[1]] = cov.cleaned & cov.free
+        free[: cov.free.shape[0], : cov.free.shape[1]] = cov.free
+        cleaned = padded.reshape(ny, k, nx, k).sum(axis=(1, 3))
+        total = free.reshape(ny, k, nx, k).sum(axis=(1, 3))
+        return np.where(total > 0, cleaned / np.maximum(total, 1), 0.0).astype(np.float32)
+
+    def _info(self, cleaned: float, events: list[dict[str, Any]]) -> dict[str, Any]:
+        tx, ty, tth = self._true_pose()
+        return {
+            "true_pose": np.array([tx, ty, tth]),
+            "sim_time": self.time,
+            "primitive": {"kind": ACTIVE_NAMES[self._active], "status": self._status.name.lower(),
+                          "error": self._error},
+            "events": events,
+            "cleaned_area": cleaned,
+            "coverage": self.coverage.fraction,
+            "collision": self._collided_step,
+            "collisions": self.collisions,
+            "bumps": self.bumps,
+            "planned_path": self.planned_path,
+        }
+
+    @property
+    def planned_path(self) -> np.ndarray | None:
+        """Waypoints (N, 2) the active navigation primitive follows, if any."""
+        ctrl = self._controller
+        if ctrl is None or self._status is not PrimitiveStatus.RUNNING:
+            return None
+        sub = getattr(ctrl, "sub", None)
+        if getattr(ctrl, "phase", None) == "approach" and sub is not None:
+            return sub.path
+        follower = getattr(ctrl, "follower", None)
+        if isinstance(ctrl, AreaCoverageController) and follower is not None:
+            return follower.waypoints
+        return getattr(ctrl, "path", None)
+
+    # ------------------------------------------------------------------ task hooks
+    def _reward(self, cleaned: float, info: dict[str, Any]) -> float:
+        """Task reward; the base (interactive) env has none."""
+        return 0.0
+
+    def _terminated(self, info: dict[str, Any]) -> bool:
+        """Task termination; the base (interactive) env never terminates."""
+        return False
+
+    # ------------------------------------------------------------------ unknown obstacles
+    def _parse_obstacles(self, raw: object, room: W.Room) -> list[tuple[float, float, float, float]]:
+        out = []
+        if not isinstance(raw, list | tuple):
+            raise ValueError(f"options['obstacles'] must be a list, got {type(raw).__name__}")
+        for i, ob in enumerate(raw):
+            try:
+                if isinstance(ob, dict):
+                    vals = (ob["x"], ob["y"], ob.get("half_x", 0.15), ob.get("half_y", 0.15))
+                else:
+                    vals = tuple(ob)  # type: ignore[arg-type]
+                x, y, hx, hy = (float(v) for v in vals)
+            except (KeyError, TypeError, ValueError):
+                raise ValueError(f"options['obstacles'][{i}] must be {{x, y[, half_x, half_y]}} "
+                                 f"or (x, y, half_x, half_y), got {ob!r}") from None
+            if not all(math.isfinite(v) for v in (x, y, hx, hy)):
+                raise ValueError(f"options['obstacles'][{i}] must be finite, got {ob!r}")
+            if not (0 <= x <= room.size[0] and 0 <= y <= room.size[1]):
+                raise ValueError(f"options['obstacles'][{i}] at ({x}, {y}) is outside the room "
+                                 f"[0, {room.size[0]}] x [0, {room.size[1]}]")
+            if not (0.02 <= hx <= 1.0 and 0.02 <= hy <= 1.0):
+                raise ValueError(f"options['obstacles'][{i}] half sizes must be in [0.02, 1.0] m")
+            out.append((x, y, hx, hy))
+        if len(out) > self.max_unknown_obstacles:
+            raise ValueError(f"at most {self.max_unknown_obstacles} obstacles, got {len(out)}")
+        return out
+
+    def _parse_start(self, raw: object, room: W.Room) -> tuple[float, float, float] | None:
+        if raw is None:
+            return None
+        try:
+            x, y, th = (float(v) for v in raw)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise ValueError(f"options['start'] must be (x, y, theta), got {raw!r}") from None
+        if not all(math.isfinite(v) for v in (x, y, th)):
+            raise ValueError(f"options['start'] must be finite, got {raw!r}")
+        if not (0 < x < room.size[0] and 0 < y < room.size[1]):
+            raise ValueError(f"options['start'] ({x}, {y}) is outside the room")
+        return x, y, th
+
+    def _random_obstacles(self, n: int, start: tuple[float, float],
+                          given: list[tuple[float, float, float, float]]
+                          ) -> list[tuple[float, float, float, float]]:
+        """Scatter `n` boxes on free floor, away from the start, the dock and each other."""
+        out: list[tuple[float, float, float, float]] = []
+        clearance = self.known_map.clearance()
+        w, h = self.world.room.size
+        dock = self.world.room.dock
+        for _ in range(200 * max(n, 1)):
+            if len(out) == n:
+                break
+            x, y = self.np_random.uniform((0.3, 0.3), (w - 0.3, h - 0.3))
+            hx, hy = self.np_random.uniform(0.08, 0.2, size=2)
+            row, col = self.known_map.world_to_cell(x, y)
+            if clearance[row, col] < max(hx, hy) + 0.1:
+                continue
+            others = [(o[0], o[1]) for o in given + out] + [start, dock[:2]]
+            if all(math.hypot(x - ox, y - oy) > 0.9 for ox, oy in others):
+                out.append((float(x), float(y), float(hx), float(hy)))
+        if len(out) < n:
+            raise ValueError(f"could not place {n} random obstacles on the free floor")
+        return out
+
+    @property
+    def unknown_obstacles(self) -> list[tuple[float, float, float, float]]:
+        """The boxes (x, y, half_x, half_y) placed this episode that the robot's map lacks."""
+        return list(self._unknown)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        """An RGB frame from the `camera` ('top', 'chase') or the 2-D map picture ('map')."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        return self.render_camera(self.camera)
+
+    def render_camera(self, camera: str) -> np.ndarray:
+        """RGB array from camera 'top', 'chase' or 'map' (see `cye.envs.map_render`)."""
+        if camera == "map":
+            from cye.envs.map_render import render_map
+
+            return render_map(self)
+        if camera not in ("top", "chase"):
+            raise ValueError(f"camera must be 'top', 'chase' or 'map', got {camera!r}")
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera=camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Release the renderer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

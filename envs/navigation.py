@@ -1,0 +1,53 @@
+"""The robot's navigation map: the known map plus obstacles it has bumped into, and its planner.
+
+The Cye plans on what it believes (its odometry pose and this map), not on the simulator's
+truth. Each bump adds a disc to the map and the planner's cost map is rebuilt.
+"""
+
+from __future__ import annotations
+
+from cye.envs.occupancy import OccupancyGrid
+from cye.envs.planning import GridPlanner, Path, PlanningError
+
+
+class Navigator:
+    """Known map + learned obstacles, with a planner kept in sync."""
+
+    def __init__(self, known: OccupancyGrid, inflation: float = 0.25,
+                 bump_radius: float = 0.15) -> None:
+        self.known = known
+        self.inflation = inflation
+        self.bump_radius = bump_radius
+        self.planner = GridPlanner(known, inflation=inflation)
+        self.bumps: list[tuple[float, float]] = []
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        """The map planned on now: the known map plus bumped obstacles."""
+        return self.planner.grid
+
+    def reset(self) -> None:
+        """Forget learned obstacles."""
+        if self.bumps:
+            self.planner.replace_grid(self.known)
+        self.bumps = []
+
+    def add_bump(self, x: float, y: float) -> None:
+        """Mark an obstacle felt at (x, y) and rebuild the planner's cost map."""
+        self.bumps.append((x, y))
+        self.planner.add_obstacle_disc(x, y, self.bump_radius)
+
+    def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> Path:
+        """Plan on the current map; raises PlanningError when the goal cannot be reached."""
+        return self.planner.plan(start, goal)
+
+    def check_goal(self, x: float, y: float) -> str | None:
+        """Why (x, y) cannot be a goal on the current map (inside or too near an obstacle)."""
+        try:
+            self.planner.check_goal((x, y))
+        except PlanningError as err:
+            return str(err)
+        return None
+
+
+__all__ = ["Navigator", "Path", "PlanningError"]

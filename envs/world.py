@@ -1,0 +1,275 @@
+"""Builds the MuJoCo world: the Cye (assets/cye.xml) inside a furnished room (assets/rooms/*.json).
+
+The room file is data: walls are derived from its size, furniture is a list of boxes, cylinders
+and chairs. Obstacles that are *not* on the robot's known map (the paper's scenario 1) live in a
+fixed number of mocap "slots" parked outside the room; `place_unknown_obstacles` moves and
+resizes them at reset without recompiling. The known 2-D occupancy map is derived from the
+compiled model's geoms (`known_occupancy`), never written by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from cye.envs.occupancy import OccupancyGrid
+
+#: Robot facts used by the controllers (see assets/cye.xml and DESIGN.md).
+WHEEL_RADIUS = 0.065
+WHEEL_BASE = 0.394
+TOP_SPEED = 0.91  # m/s
+MAX_WHEEL_SPEED = TOP_SPEED / WHEEL_RADIUS  # rad/s
+ROBOT_HEIGHT = 0.145  # top of the lid; furniture above this is driven under
+HALF_WIDTH = 0.205
+NOZZLE_OFFSET = 0.125 + 0.265  # from the axle centre back to the nozzle, along the wagon
+
+UNKNOWN_SLOT_PREFIX = "unknown_obstacle_"
+PARKED_Z = -2.0  # unused slots wait below the floor, out of every contact
+
+
+@dataclass(frozen=True)
+class Room:
+    """A room file: interior size (m), dock pose and furniture (see assets/rooms/)."""
+
+    name: str
+    size: tuple[float, float]
+    dock: tuple[float, float, float]
+    furniture: tuple[dict[str, Any], ...] = ()
+    wall_height: float = 0.6
+    wall_thickness: float = 0.1
+    description: str = ""
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Room:
+        """Validate and build a Room from its JSON dict; errors name the bad field."""
+        try:
+            size = tuple(float(v) for v in data["size"])
+            dock = data["dock"]
+            dock_pose = (float(dock["x"]), float(dock["y"]), float(dock.get("theta", 0.0)))
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"room file needs 'size' [w, h] and 'dock' {{x, y}}: {err}") from None
+        if len(size) != 2 or not all(math.isfinite(v) and v > 0.5 for v in size):
+            raise ValueError(f"room 'size' must be two finite lengths > 0.5 m, got {size}")
+        furniture = tuple(data.get("furniture", ()))
+        for item in furniture:
+            if item.get("type") not in ("box", "cylinder", "chair"):
+                raise ValueError(f"furniture {item.get('name')!r}: unknown type {item.get('type')!r}")
+        return cls(
+            name=str(data.get("name", "room")),
+            size=size,  # type: ignore[arg-type]
+            dock=dock_pose,
+            furniture=furniture,
+            wall_height=float(data.get("wall_height", 0.6)),
+            wall_thickness=float(data.get("wall_thickness", 0.1)),
+            description=str(data.get("description", "")),
+        )
+
+    @classmethod
+    def load(cls, name_or_path: str | Path) -> Room:
+        """Load a bundled room by name (``"living_room"``) or a room JSON file by path."""
+        path = Path(name_or_path)
+        if path.suffix != ".json":
+            bundled = resources.files("cye.assets") / "rooms" / f"{name_or_path}.json"
+            if not bundled.is_file():
+                raise ValueError(f"unknown room {name_or_path!r}; bundled rooms: {bundled_rooms()}")
+            return cls.from_dict(json.loads(bundled.read_text()))
+        return cls.from_dict(json.loads(path.read_text()))
+
+
+def bundled_rooms() -> list[str]:
+    """Names of the rooms shipped in assets/rooms/."""
+    folder = resources.files("cye.assets") / "rooms"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
+
+
+@dataclass
+class World:
+    """A compiled model plus the ids the env needs, and the room it was built from."""
+
+    model: mujoco.MjModel
+    room: Room
+    unknown_slots: list[int] = field(default_factory=list)  # mocap ids
+    unknown_geoms: list[int] = field(default_factory=list)  # geom ids (one per slot)
+    range_sensor_names: list[str] = field(default_factory=list)
+
+    def body(self, name: str) -> int:
+        """Body id by name."""
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+    def geom(self, name: str) -> int:
+        """Geom id by name."""
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+    def sensor_adr(self, name: str) -> int:
+        """Address of sensor `name` in `data.sensordata`."""
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if sid < 0:
+            raise KeyError(f"no sensor named {name!r}")
+        return int(self.model.sensor_adr[sid])
+
+
+def _add_box(body: Any, name: str, pos: list[float], size: list[float], rgba: list[float],
+             yaw: float = 0.0) -> None:
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size, rgba=rgba,
+                  euler=[0.0, 0.0, yaw])
+
+
+def _add_chair(world: Any, item: dict[str, Any]) -> None:
+    """A chair: four legs, a seat above the robot's height and a back rest."""
+    x, y = (float(v) for v in item["pos"])
+    yaw = float(item.get("yaw", 0.0))
+    name = item["name"]
+    c, s = math.cos(yaw), math.sin(yaw)
+    rgba = item.get("rgba", [0.5, 0.35, 0.22, 1])
+    for k, (dx, dy) in enumerate(((0.19, 0.19), (0.19, -0.19), (-0.19, 0.19), (-0.19, -0.19))):
+        world.add_geom(name=f"{name}_leg_{k + 1}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                       pos=[x + c * dx - s * dy, y + s * dx + c * dy, 0.22], size=[0.02, 0.22],
+                       rgba=rgba)
+    _add_box(world, f"{name}_seat", [x, y, 0.46], [0.22, 0.22, 0.025], rgba, yaw)
+    bx, by = x - 0.2 * c, y - 0.2 * s
+    _add_box(world, f"{name}_back", [bx, by, 0.7], [0.02, 0.22, 0.22], rgba, yaw)
+
+
+def build_world(room: Room, n_unknown_slots: int = 4, range_sensors: bool = False,
+                n_range_beams: int = 5) -> World:
+    """Compile the Cye inside `room`.
+
+    `range_sensors` adds `n_range_beams` MuJoCo rangefinders fanned over the front half-plane,
+    an extension the real Cye lacked (it had only its wheels).
+    """
+    spec = mujoco.MjSpec.from_file(str(resources.files("cye.assets") / "cye.xml"))
+    wb = spec.worldbody
+    w, h = room.size
+    t, wh = room.wall_thickness, room.wall_height
+    wall_rgba = [0.92, 0.9, 0.85, 1]
+    for name, pos, size in (
+        ("wall_south", [w / 2, -t / 2, wh / 2], [w / 2 + t, t / 2, wh / 2]),
+        ("wall_north", [w / 2, h + t / 2, wh / 2], [w / 2 + t, t / 2, wh / 2]),
+        ("wall_west", [-t / 2, h / 2, wh / 2], [t / 2, h / 2, wh / 2]),
+        ("wall_east", [w + t / 2, h / 2, wh / 2], [t / 2, h / 2, wh / 2]),
+    ):
+        _add_box(wb, name, pos, size, wall_rgba)
+    for item in room.furniture:
+        rgba = item.get("rgba", [0.5, 0.4, 0.3, 1])
+        if item["type"] == "box":
+            _add_box(wb, item["name"], item["pos"], item["size"], rgba, float(item.get("yaw", 0)))
+        elif item["type"] == "cylinder":
+            wb.add_geom(name=item["name"], type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=item["pos"],
+                        size=item["size"], rgba=rgba)
+        else:
+            _add_chair(wb, item)
+
+    # The dock: a flat visual plate (no collision) where GoHome ends.
+    dx, dy, dth = room.dock
+    wb.add_geom(name="dock", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[dx, dy, 0.002],
+                size=[0.3, 0.28, 0.002], euler=[0, 0, dth], rgba=[0.2, 0.6, 0.9, 0.6],
+                contype=0, conaffinity=0, group=1)
+
+    for k in range(n_unknown_slots):
+        body = wb.add_body(name=f"{UNKNOWN_SLOT_PREFIX}{k}", mocap=True,
+                           pos=[-10.0 - k, -10.0, PARKED_Z])
+        body.add_geom(name=f"{UNKNOWN_SLOT_PREFIX}{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[0.15, 0.15, 0.2], rgba=[0.85, 0.2, 0.2, 1])
+
+    cam_h = max(w, h) * 1.05
+    wb.add_camera(name="top", pos=[w / 2, h / 2, cam_h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=70)
+    cye = spec.body("cye")
+    cye.add_camera(name="chase", pos=[-1.6, 0, 1.1], xyaxes=[0, -1, 0, 0.5, 0, 0.87],
+                   mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, fovy=60)
+    wb.add_light(name="sun", pos=[w / 2, h / 2, 4.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                 diffuse=[0.5, 0.5, 0.5], castshadow=False)
+
+    beam_names: list[str] = []
+    if range_sensors:
+        chassis = spec.body("cye")
+        for k, ang in enumerate(np.linspace(-math.pi / 2, math.pi / 2, n_range_beams)):
+            name = f"range_{k}"
+            # a rangefinder measures along its site's +z axis: point it along `ang` in the plane
+            chassis.add_site(name=name, pos=[0.11 * math.cos(ang), 0.11 * math.sin(ang), 0.09],
+                             zaxis=[math.cos(ang), math.sin(ang), 0.0])
+            spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+                            objtype=mujoco.mjtObj.mjOBJ_SITE, objname=name, cutoff=5.0)
+            beam_names.append(name)
+
+    model = spec.compile()
+    world = World(model=model, room=room, range_sensor_names=beam_names)
+    for k in range(n_unknown_slots):
+        bid = world.body(f"{UNKNOWN_SLOT_PREFIX}{k}")
+        world.unknown_slots.append(int(model.body_mocapid[bid]))
+        world.unknown_geoms.append(world.geom(f"{UNKNOWN_SLOT_PREFIX}{k}"))
+    return world
+
+
+def known_occupancy(world: World, resolution: float = 0.05) -> OccupancyGrid:
+    """Rasterise every collidable world geom that reaches below the robot's height.
+
+    This is the robot's known map (Cye's owner draws it in Map-N-Zap): walls and furniture,
+    but not the unknown-obstacle slots. Table tops and chair seats above `ROBOT_HEIGHT` are
+    left out, so the robot plans under them, between their legs.
+    """
+    model = world.model
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    w, h = world.room.size
+    nx, ny = int(round(w / resolution)), int(round(h / resolution))
+    xs = (np.arange(nx) + 0.5) * resolution
+    ys = (np.arange(ny) + 0.5) * resolution
+    gx, gy = np.meshgrid(xs, ys)
+    occupied = np.zeros((ny, nx), dtype=bool)
+    skip = set(world.unknown_geoms)
+    robot_root = world.body("cye")
+    grow = resolution / 2  # a cell is occupied if any part of it is
+    for g in range(model.ngeom):
+        if g in skip or model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
+            continue
+        if model.body_rootid[model.geom_bodyid[g]] == robot_root or model.geom_bodyid[g] != 0:
+            continue
+        gtype = int(model.geom_type[g])
+        if gtype == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        centre, rot, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        half_z = size[2] if gtype == mujoco.mjtGeom.mjGEOM_BOX else size[1]
+        if centre[2] - half_z > ROBOT_HEIGHT:
+            continue  # overhead: driven under
+        dx, dy = gx - centre[0], gy - centre[1]
+        if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+            # express cell centres in the box frame (yaw-only furniture: use the x/y block)
+            u = rot[0, 0] * dx + rot[1, 0] * dy
+            v = rot[0, 1] * dx + rot[1, 1] * dy
+            inside = (np.abs(u) <= size[0] + grow) & (np.abs(v) <= size[1] + grow)
+        elif gtype in (int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_SPHERE)):
+            inside = dx**2 + dy**2 <= (size[0] + grow * math.sqrt(2)) ** 2
+        else:
+            raise ValueError(f"known_occupancy: unsupported geom type {gtype} (geom {g})")
+        occupied |= inside
+    return OccupancyGrid(occupied, resolution, (0.0, 0.0))
+
+
+def place_unknown_obstacles(world: World, data: mujoco.MjData,
+                            obstacles: list[tuple[float, float, float, float]]) -> None:
+    """Put boxes (x, y, half_x, half_y) into the unknown-obstacle slots; park the rest.
+
+    Resizing a geom at run time needs its bounding sphere and box updated too, which is what
+    MuJoCo's broad phase reads.
+    """
+    if len(obstacles) > len(world.unknown_slots):
+        raise ValueError(f"at most {len(world.unknown_slots)} unknown obstacles, got {len(obstacles)}")
+    model = world.model
+    for k, (mocap, geom) in enumerate(zip(world.unknown_slots, world.unknown_geoms, strict=True)):
+        if k < len(obstacles):
+            x, y, hx, hy = obstacles[k]
+            hz = 0.2
+            model.geom_size[geom] = (hx, hy, hz)
+            model.geom_rbound[geom] = math.sqrt(hx * hx + hy * hy + hz * hz)
+            model.geom_aabb[geom] = (0.0, 0.0, 0.0, hx, hy, hz)
+            data.mocap_pos[mocap] = (x, y, hz)
+        else:
+            data.mocap_pos[mocap] = (-10.0 - k, -10.0, PARKED_Z)
+        data.mocap_quat[mocap] = (1.0, 0.0, 0.0, 0.0)

@@ -1,0 +1,1 @@
+"""Prioritised task execution (Figure 1, third block): arbitration, preemption, programs."""
