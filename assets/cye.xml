@@ -52,7 +52,11 @@
   </default>
 
   <worldbody>
-    <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1"/>
+    <!-- the floor sits on its own static body, so that "touching the world body" means
+         touching walls or furniture (the env's collision sensors rely on it) -->
+    <body name="floor_body">
+      <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="1" conaffinity="1"/>
+    </body>
 
     <body name="cye" pos="0 0 0">
       <freejoint name="root"/>

@@ -215,7 +215,14 @@ Primitive = Continue | Stop | Goto | GoHome | AreaCoverage | Vacuum | Move | Tur
 
 #: The primitive classes in action-index order (the native action space's branches).
 PRIMITIVE_TYPES: tuple[type[_Primitive], ...] = (
-    Continue, Stop, Goto, GoHome, AreaCoverage, Vacuum, Move, Turn,
+    Continue,
+    Stop,
+    Goto,
+    GoHome,
+    AreaCoverage,
+    Vacuum,
+    Move,
+    Turn,
 )
 PRIMITIVE_BY_KIND: Mapping[str, type[_Primitive]] = MappingProxyType(
     {cls.kind: cls for cls in PRIMITIVE_TYPES}

@@ -28,7 +28,7 @@ from cye.types import (
     Vacuum,
 )
 
-MAX_DURATION = 10.0
+MAX_DURATION = 60.0
 MIN_DURATION = 0.05
 
 
@@ -80,10 +80,14 @@ def native_action_space(bounds: ActionBounds, seed: int | None = None) -> spaces
         spaces.Discrete(2),  # Vacuum off/on
         spaces.Box(  # Move (v, direction, duration)
             np.array([-bounds.max_speed, -math.pi, MIN_DURATION]),
-            np.array([bounds.max_speed, math.pi, MAX_DURATION]), dtype=f64),
+            np.array([bounds.max_speed, math.pi, MAX_DURATION]),
+            dtype=f64,
+        ),
         spaces.Box(  # Turn (omega, duration)
             np.array([-bounds.max_turn_rate, MIN_DURATION]),
-            np.array([bounds.max_turn_rate, MAX_DURATION]), dtype=f64),
+            np.array([bounds.max_turn_rate, MAX_DURATION]),
+            dtype=f64,
+        ),
     ]
     return spaces.OneOf(branches, seed=seed)
 
@@ -101,7 +105,11 @@ def to_primitive(action: object, bounds: ActionBounds) -> Primitive:
     """Convert a native action ``(index, params)`` or a typed primitive, checking bounds."""
     if isinstance(action, PRIMITIVE_TYPES):
         return bounds.check(action)  # type: ignore[arg-type]
-    if not isinstance(action, Sequence | np.ndarray) or len(action) != 2:
+    if (
+        isinstance(action, str | bytes)
+        or not isinstance(action, Sequence | np.ndarray)
+        or len(action) != 2
+    ):
         raise ValueError(
             f"an action is a primitive (e.g. Goto(x=1, y=2)) or (index, params) of the OneOf "
             f"space, got {action!r}"

@@ -16,9 +16,16 @@ from __future__ import annotations
 class BumpDetector:
     """Detects collisions from wheel speed drops under high motor effort."""
 
-    def __init__(self, torque_limit: float, min_command: float = 1.5, drop_ratio: float = 0.5,
-                 effort_ratio: float = 0.8, track_ratio: float = 0.75, hold: int = 2,
-                 stall_time: float = 0.4) -> None:
+    def __init__(
+        self,
+        torque_limit: float,
+        min_command: float = 1.5,
+        drop_ratio: float = 0.5,
+        effort_ratio: float = 0.8,
+        track_ratio: float = 0.75,
+        hold: int = 2,
+        stall_time: float = 0.4,
+    ) -> None:
         self.torque_limit = torque_limit
         self.min_command = min_command
         self.drop_ratio = drop_ratio
@@ -34,25 +41,28 @@ class BumpDetector:
         self._count = [0, 0]
         self._stall = [0.0, 0.0]
 
-    def update(self, commands: tuple[float, float], speeds: tuple[float, float],
-               efforts: tuple[float, float], dt: float) -> bool:
+    def update(
+        self,
+        commands: tuple[float, float],
+        speeds: tuple[float, float],
+        efforts: tuple[float, float],
+        dt: float,
+    ) -> bool:
         """Feed one control period; True when a bump is detected on this update."""
         bumped = False
         for k in (0, 1):
-            u, w, e = commands[k], speeds[k], efforts[k]
-            if abs(u) < self.min_command:
-                self._tracking[k] = False
-                self._count[k] = 0
-                self._stall[k] = 0.0
+            u = commands[k]
+            if -self.min_command < u < self.min_command:  # hot path: standing or creeping
+                if self._tracking[k] or self._count[k] or self._stall[k]:
+                    self._tracking[k], self._count[k], self._stall[k] = False, 0, 0.0
                 continue
-            same_dir = u * w > 0
-            ratio = abs(w) / abs(u) if same_dir else 0.0
-            pushing = abs(e) >= self.effort_ratio * self.torque_limit and e * u > 0
+            w = speeds[k]
+            ratio = w / u  # > 0 when the wheel turns the commanded way
             if ratio >= self.track_ratio:
-                self._tracking[k] = True
-                self._count[k] = 0
-                self._stall[k] = 0.0
+                self._tracking[k], self._count[k], self._stall[k] = True, 0, 0.0
                 continue
+            e = efforts[k]
+            pushing = e * u > 0 and abs(e) >= self.effort_ratio * self.torque_limit
             if pushing and ratio < self.drop_ratio:
                 self._count[k] += 1
                 self._stall[k] += dt

@@ -38,6 +38,7 @@ class DriveLimits:
     """Speeds the controllers use (the Cye's top speed is 0.91 m/s)."""
 
     cruise: float = 0.6
+    sweep: float = 0.35  # vacuuming speed along coverage lanes
     turn_rate: float = 1.5
     lookahead: float = 0.35
     goal_tolerance: float = 0.1
@@ -116,17 +117,24 @@ class TimedVelocityController(Controller):
 class PathFollower:
     """Pure pursuit along waypoints, turning in place first when the path lies behind."""
 
-    def __init__(self, waypoints: np.ndarray, limits: DriveLimits, speed: float | None = None) -> None:
+    def __init__(
+        self,
+        waypoints: np.ndarray,
+        limits: DriveLimits,
+        speed: float | None = None,
+        tolerance: float | None = None,
+    ) -> None:
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.limits = limits
         self.speed = limits.cruise if speed is None else speed
+        self.tolerance = limits.goal_tolerance if tolerance is None else tolerance
         self.index = 1 if len(self.waypoints) > 1 else 0
         self.done = False
 
     def tick(self, s: Sense) -> tuple[float, float]:
         goal = self.waypoints[-1]
         dist_goal = math.hypot(goal[0] - s.x, goal[1] - s.y)
-        if dist_goal < self.limits.goal_tolerance:
+        if dist_goal < self.tolerance:
             self.done = True
             return 0.0, 0.0
         # advance past waypoints we are already close to
@@ -142,8 +150,13 @@ class PathFollower:
             return 0.0, math.copysign(self.limits.turn_rate, err)
         speed = min(self.speed, max(0.12, 0.9 * dist_goal))
         speed *= max(0.2, math.cos(err))
-        omega = max(-self.limits.turn_rate,
-                    min(self.limits.turn_rate, 2.0 * speed * math.sin(err) / self.limits.lookahead + 1.0 * err))
+        omega = max(
+            -self.limits.turn_rate,
+            min(
+                self.limits.turn_rate,
+                2.0 * speed * math.sin(err) / self.limits.lookahead + 1.0 * err,
+            ),
+        )
         return speed, omega
 
 
@@ -152,6 +165,38 @@ def bump_point(s: Sense, radius: float) -> tuple[float, float]:
     reach = 0.125 + radius  # the chassis is 0.25 m deep, the axle at its middle
     sign = 1.0 if s.v >= -0.01 else -1.0
     return s.x + sign * reach * math.cos(s.theta), s.y + sign * reach * math.sin(s.theta)
+
+
+class LaneFollower:
+    """Drives a straight lane a -> b: steers onto the line (a Stanley-style cross-track law)
+    and ends only once the lane's full length has been driven, so the trailing nozzle gets
+    as far as the lane was planned to take it."""
+
+    def __init__(self, lane: np.ndarray, limits: DriveLimits, gain: float = 2.0) -> None:
+        self.a = np.asarray(lane[0], dtype=float)
+        b = np.asarray(lane[1], dtype=float)
+        self.length = float(np.hypot(*(b - self.a)))
+        self.ux, self.uy = ((b - self.a) / max(self.length, 1e-9)).tolist()
+        self.heading = math.atan2(self.uy, self.ux)
+        self.waypoints = np.array([self.a, b])
+        self.limits = limits
+        self.gain = gain
+        self.done = False
+
+    def tick(self, s: Sense) -> tuple[float, float]:
+        dx, dy = s.x - self.a[0], s.y - self.a[1]
+        along = dx * self.ux + dy * self.uy
+        if along >= self.length - 0.01:
+            self.done = True
+            return 0.0, 0.0
+        cross = -dx * self.uy + dy * self.ux  # > 0: left of the lane
+        speed = self.limits.sweep
+        target = self.heading - math.atan2(self.gain * cross, speed)
+        err = heading_error(s.theta, target)
+        if abs(err) > self.limits.rotate_first:
+            return 0.0, math.copysign(self.limits.turn_rate, err)
+        omega = max(-self.limits.turn_rate, min(self.limits.turn_rate, 3.0 * err))
+        return speed * max(0.3, math.cos(err)), omega
 
 
 class GotoController(Controller):
@@ -163,8 +208,15 @@ class GotoController(Controller):
 
     name = "goto"
 
-    def __init__(self, goal: tuple[float, float], s: Sense, nav: Navigator, limits: DriveLimits,
-                 max_bumps: int = 8, final_heading: float | None = None) -> None:
+    def __init__(
+        self,
+        goal: tuple[float, float],
+        s: Sense,
+        nav: Navigator,
+        limits: DriveLimits,
+        max_bumps: int = 8,
+        final_heading: float | None = None,
+    ) -> None:
         super().__init__()
         self.goal = goal
         self.nav = nav
@@ -226,15 +278,24 @@ class AreaCoverageController(Controller):
 
     name = "area_coverage"
 
-    def __init__(self, primitive: AreaCoverage, s: Sense, nav: Navigator, limits: DriveLimits,
-                 lane_width: float, nozzle_offset: float, turn_clearance: float = 0.5) -> None:
+    def __init__(
+        self,
+        primitive: AreaCoverage,
+        s: Sense,
+        nav: Navigator,
+        limits: DriveLimits,
+        lane_width: float,
+        nozzle_offset: float,
+        turn_clearance: float = 0.5,
+    ) -> None:
         super().__init__()
         self.nav = nav
         self.limits = limits
         rect = (primitive.x0, primitive.y0, primitive.x1, primitive.y1)
         try:
-            self.lanes = plan_lanes(rect, nav.grid, lane_width=lane_width, margin=nav.inflation,
-                                    extend=nozzle_offset)
+            self.lanes = plan_lanes(
+                rect, nav.grid, lane_width=lane_width, margin=nav.inflation, extend=nozzle_offset
+            )
         except ValueError as err:
             self.lanes = []
             self._fail(str(err))
@@ -242,12 +303,15 @@ class AreaCoverageController(Controller):
         if not self.lanes:
             self._fail(f"no free floor to cover in the rectangle {rect}")
             return
-        self.lanes = [pull_back_ends(lane, nav.grid, turn_clearance, nozzle_offset)
-                      for lane in self.lanes]
+        self.lanes = [
+            pull_back_ends(lane, nav.grid, turn_clearance, nozzle_offset) for lane in self.lanes
+        ]
         self.lane = 0
         self.phase = "approach"
+        self.hop_tolerance = 0.03
         self.sub: GotoController | None = None
-        self.follower: PathFollower | None = None
+        self.hop: PathFollower | None = None
+        self.follower: LaneFollower | None = None
         self._start_lane(s)
 
     @property
@@ -256,21 +320,33 @@ class AreaCoverageController(Controller):
         return len(self.lanes) - getattr(self, "lane", 0)
 
     def _start_lane(self, s: Sense) -> None:
+        """Get onto the lane's start: plan there if it is far, else hop straight to it
+        (a lane change is a 90-degree turn, a short drive and another turn), then align."""
         start, end = self.lanes[self.lane]
-        heading = math.atan2(end[1] - start[1], end[0] - start[0])
-        if math.hypot(start[0] - s.x, start[1] - s.y) > 0.2:
+        self.heading = math.atan2(end[1] - start[1], end[0] - start[0])
+        distance = math.hypot(start[0] - s.x, start[1] - s.y)
+        self.sub = None
+        self.hop = None
+        if distance > 0.5:
             self.phase = "approach"
-            self.sub = GotoController((float(start[0]), float(start[1])), s, self.nav, self.limits,
-                                      final_heading=heading)
+            self.sub = GotoController((float(start[0]), float(start[1])), s, self.nav, self.limits)
             if self.sub.status is PrimitiveStatus.FAILED:
                 self._next_lane(s)  # this lane's start is unreachable: skip it
         else:
+            self._hop(s)
+
+    def _hop(self, s: Sense) -> None:
+        start = self.lanes[self.lane][0]
+        if math.hypot(start[0] - s.x, start[1] - s.y) > self.hop_tolerance:
+            self.phase = "hop"
+            self.hop = PathFollower(
+                np.array([[s.x, s.y], start]),
+                self.limits,
+                speed=self.limits.sweep,
+                tolerance=self.hop_tolerance,
+            )
+        else:
             self.phase = "align"
-            self.heading = heading
-            # a half turn between lanes: turn toward the new lane, so that successive turns
-            # alternate left/right and the wheels' calibration errors cancel instead of adding up
-            cross = math.cos(s.theta) * (start[1] - s.y) - math.sin(s.theta) * (start[0] - s.x)
-            self.turn_sign = 1.0 if cross >= 0 else -1.0
 
     def _next_lane(self, s: Sense) -> None:
         self.lane += 1
@@ -288,19 +364,22 @@ class AreaCoverageController(Controller):
             assert self.sub is not None
             v, omega = self.sub.tick(s, dt)
             if self.sub.status is PrimitiveStatus.SUCCEEDED:
-                self.phase = "sweep"
-                self.follower = PathFollower(np.asarray(self.lanes[self.lane]), self.limits)
+                self._hop(s)
             elif self.sub.status is PrimitiveStatus.FAILED:
                 self._next_lane(s)
+            return v, omega
+        if self.phase == "hop":
+            assert self.hop is not None
+            v, omega = self.hop.tick(s)
+            if self.hop.done:
+                self.phase = "align"
             return v, omega
         if self.phase == "align":
             err = heading_error(s.theta, self.heading)
             if abs(err) < self.limits.heading_tolerance:
                 self.phase = "sweep"
-                self.follower = PathFollower(np.asarray(self.lanes[self.lane]), self.limits)
+                self.follower = LaneFollower(self.lanes[self.lane], self.limits)
                 return 0.0, 0.0
-            if abs(err) > 2.5:
-                return 0.0, self.turn_sign * self.limits.turn_rate
             return 0.0, max(-self.limits.turn_rate, min(self.limits.turn_rate, 2.5 * err))
         assert self.follower is not None
         if s.bumped:
@@ -313,13 +392,15 @@ class AreaCoverageController(Controller):
         return v, omega
 
 
-def pull_back_ends(lane: np.ndarray, grid: OccupancyGrid, clearance: float,
-                   max_pull: float, step: float = 0.05) -> np.ndarray:
+def pull_back_ends(
+    lane: np.ndarray, grid: OccupancyGrid, clearance: float, max_pull: float, step: float = 0.05
+) -> np.ndarray:
     """Shorten a lane's overshoot where the robot could not turn at its end.
 
     Turning in place swings the towed wagon round the robot (up to ~0.58 m from its centre),
     so a lane should end where there is `clearance` to every known obstacle; each end is
-    moved back along the lane, by at most `max_pull` (the overshoot), until there is.
+    moved back along the lane, by at most `max_pull` (the overshoot beyond the rectangle),
+    until there is. The rectangle itself is always swept.
     """
     lane = np.array(lane, dtype=float)
     room = grid.clearance()

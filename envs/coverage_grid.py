@@ -26,7 +26,7 @@ class CoverageGrid:
         self._newly = 0
 
     def stamp(self, x: float, y: float, across_x: float, across_y: float) -> None:
-        """Mark the nozzle line centred at (x, y) spanning the unit direction (across_x, across_y)."""
+        """Mark the nozzle line centred at (x, y), spanning the unit vector (across_x, across_y)."""
         xs = x + self._offsets * across_x
         ys = y + self._offsets * across_y
         cols = ((xs - self.origin[0]) / self.resolution).astype(np.intp)
@@ -52,8 +52,15 @@ class CoverageGrid:
 
     def fraction_of(self, x0: float, y0: float, x1: float, y1: float) -> float:
         """Cleaned share of the free floor inside the rectangle (x0, y0)-(x1, y1)."""
-        c0, c1 = sorted(((x0 - self.origin[0]) / self.resolution, (x1 - self.origin[0]) / self.resolution))
-        r0, r1 = sorted(((y0 - self.origin[1]) / self.resolution, (y1 - self.origin[1]) / self.resolution))
-        sl = (slice(int(np.ceil(r0)), int(np.floor(r1))), slice(int(np.ceil(c0)), int(np.floor(c1))))
+        c0, c1 = sorted(
+            ((x0 - self.origin[0]) / self.resolution, (x1 - self.origin[0]) / self.resolution)
+        )
+        r0, r1 = sorted(
+            ((y0 - self.origin[1]) / self.resolution, (y1 - self.origin[1]) / self.resolution)
+        )
+        sl = (
+            slice(int(np.ceil(r0)), int(np.floor(r1))),
+            slice(int(np.ceil(c0)), int(np.floor(c1))),
+        )
         free = self.free[sl]
         return float((self.cleaned[sl] & free).sum()) / max(int(free.sum()), 1)

@@ -82,7 +82,7 @@ class CyeEnv(gym.Env):
         n_range_beams: int = 5,
         vacuum_width: float = 0.30,
         lane_width: float = 0.165,
-        inflation: float = 0.25,
+        inflation: float = 0.3,
         cruise_speed: float = 0.6,
         max_unknown_obstacles: int = 4,
         trajectory_length: int = 20000,
@@ -118,8 +118,9 @@ class CyeEnv(gym.Env):
     # ------------------------------------------------------------------ construction
     def _build(self, room: W.Room) -> None:
         """Compile the world for `room` and derive everything that depends on it."""
-        self.world = W.build_world(room, self.max_unknown_obstacles, self.range_sensors,
-                                   self.n_range_beams)
+        self.world = W.build_world(
+            room, self.max_unknown_obstacles, self.range_sensors, self.n_range_beams
+        )
         m = self.model = self.world.model
         self.data = mujoco.MjData(m)
         self.dt_physics = float(m.opt.timestep)
@@ -129,24 +130,35 @@ class CyeEnv(gym.Env):
         self.known_map = W.known_occupancy(self.world)
         self.nav = Navigator(self.known_map, inflation=self.inflation)
         self.coverage = CoverageGrid(self.known_map, self.vacuum_width)
-        self.odometry = Odometry(W.WHEEL_RADIUS, W.WHEEL_BASE)
+        self.odometry = Odometry(W.WHEEL_RADIUS, W.ODOMETRY_WHEEL_BASE)
         torque = float(m.actuator_forcerange[0, 1])
         self.bumper = BumpDetector(torque_limit=torque)
         self.drive = DiffDrive(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED)
-        self.bounds = ActionBounds(room.size[0], room.size[1], W.TOP_SPEED,
-                                   max_turn_rate(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED))
+        self.bounds = ActionBounds(
+            room.size[0],
+            room.size[1],
+            W.TOP_SPEED,
+            max_turn_rate(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED),
+        )
         self.action_space = native_action_space(self.bounds)
         self.observation_space = self._make_observation_space()
-        self._sensor = {name: self.world.sensor_adr(name) for name in (
-            "left_encoder", "right_encoder", "left_speed", "right_speed", "left_effort",
-            "right_effort")}
+        self._sensor = {
+            name: self.world.sensor_adr(name)
+            for name in (
+                "left_encoder",
+                "right_encoder",
+                "left_speed",
+                "right_speed",
+                "left_effort",
+                "right_effort",
+            )
+        }
         self._range_adr = [self.world.sensor_adr(n) for n in self.world.range_sensor_names]
-        self._root_qpos = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root")])
+        self._root_qpos = int(
+            m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root")]
+        )
         self._nozzle = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "nozzle")
-        robot_root = self.world.body("cye")
-        self._robot_geom = np.array([m.body_rootid[m.geom_bodyid[g]] == robot_root
-                                     for g in range(m.ngeom)])
-        self._floor_geom = self.world.geom("floor")
+        self._touch_adr = [self.world.sensor_adr(n) for n in self.world.touch_sensor_names]
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -156,9 +168,14 @@ class CyeEnv(gym.Env):
     def _make_observation_space(self) -> spaces.Dict:
         w, h = self.world.room.size
         obs: dict[str, spaces.Space] = {
-            "pose": spaces.Box(np.array([-1.0, -1.0, -math.pi]), np.array([w + 1, h + 1, math.pi]),
-                               dtype=np.float64),
-            "velocity": spaces.Box(np.array([-2.0, -10.0]), np.array([2.0, 10.0]), dtype=np.float64),
+            "pose": spaces.Box(
+                np.array([-1.0, -1.0, -math.pi]),
+                np.array([w + 1, h + 1, math.pi]),
+                dtype=np.float64,
+            ),
+            "velocity": spaces.Box(
+                np.array([-2.0, -10.0]), np.array([2.0, 10.0]), dtype=np.float64
+            ),
             "vacuum": spaces.Discrete(2),
             "bumper": spaces.Discrete(2),
             "primitive": spaces.Discrete(len(ACTIVE_NAMES)),
@@ -173,26 +190,34 @@ class CyeEnv(gym.Env):
         return spaces.Dict(obs)
 
     # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[dict[str, Any], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start an episode. Options: ``room`` (name), ``obstacles`` (list of
         {x, y, half_x, half_y} boxes not on the known map), ``random_obstacles`` (how many
         to scatter), ``start`` ((x, y, theta); default: the dock)."""
         options = dict(options or {})
         unknown_keys = set(options) - _OPTION_KEYS
         if unknown_keys:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown_keys)}; known: {sorted(_OPTION_KEYS)}")
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown_keys)}; known: {sorted(_OPTION_KEYS)}"
+            )
         room = None
         if "room" in options and options["room"] != self.world.room.name:
             room = W.Room.load(options["room"])  # raises before any state changes
         obstacles = self._parse_obstacles(options.get("obstacles", ()), room or self.world.room)
         start = self._parse_start(options.get("start"), room or self.world.room)
         n_random = options.get("random_obstacles", 0)
-        if not isinstance(n_random, int | np.integer) or n_random < 0 or (
-                n_random + len(obstacles) > self.max_unknown_obstacles):
-            raise ValueError(f"options['random_obstacles']={n_random!r} must be an int >= 0 and, "
-                             f"with the {len(obstacles)} given, fit the "
-                             f"{self.max_unknown_obstacles} obstacle slots")
+        if (
+            not isinstance(n_random, int | np.integer)
+            or n_random < 0
+            or (n_random + len(obstacles) > self.max_unknown_obstacles)
+        ):
+            raise ValueError(
+                f"options['random_obstacles']={n_random!r} must be an int >= 0 and, "
+                f"with the {len(obstacles)} given, fit the "
+                f"{self.max_unknown_obstacles} obstacle slots"
+            )
         super().reset(seed=seed)
         if room is not None:
             self._build(room)
@@ -206,8 +231,8 @@ class CyeEnv(gym.Env):
             start = (dx + noise[0], dy + noise[1], dth + noise[2])
         x, y, th = start
         q = self._root_qpos
-        d.qpos[q:q + 3] = (x, y, 0.001)
-        d.qpos[q + 3:q + 7] = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
+        d.qpos[q : q + 3] = (x, y, 0.001)
+        d.qpos[q + 3 : q + 7] = (math.cos(th / 2), 0.0, 0.0, math.sin(th / 2))
         obstacles = obstacles + self._random_obstacles(n_random, (x, y), obstacles)
         W.place_unknown_obstacles(self.world, d, obstacles)
         self._unknown = obstacles
@@ -217,7 +242,9 @@ class CyeEnv(gym.Env):
         self.odometry.calibrate(rng, *self.calibration)
         tx, ty, tth = self._true_pose()
         s = self._sensor
-        self.odometry.reset(tx, ty, tth, d.sensordata[s["left_encoder"]], d.sensordata[s["right_encoder"]])
+        self.odometry.reset(
+            tx, ty, tth, d.sensordata[s["left_encoder"]], d.sensordata[s["right_encoder"]]
+        )
         self.bumper.reset()
         self.drive.reset()
         self.nav.reset()
@@ -232,8 +259,12 @@ class CyeEnv(gym.Env):
         self._collided_step = False
         self.collisions = 0
         self.bumps = 0
-        self.true_trajectory: deque[tuple[float, float, float]] = deque(maxlen=self.trajectory_length)
-        self.odometry_trajectory: deque[tuple[float, float, float]] = deque(maxlen=self.trajectory_length)
+        self.true_trajectory: deque[tuple[float, float, float]] = deque(
+            maxlen=self.trajectory_length
+        )
+        self.odometry_trajectory: deque[tuple[float, float, float]] = deque(
+            maxlen=self.trajectory_length
+        )
         self._record()
         return self._observation(), self._info(0.0, [])
 
@@ -271,8 +302,9 @@ class CyeEnv(gym.Env):
             ctrl = GotoController((dx, dy), s, self.nav, self.limits, final_heading=dth)
             ctrl.name = "gohome"
         elif isinstance(p, AreaCoverage):
-            ctrl = AreaCoverageController(p, s, self.nav, self.limits, self.lane_width,
-                                          W.NOZZLE_OFFSET)
+            ctrl = AreaCoverageController(
+                p, s, self.nav, self.limits, self.lane_width, W.NOZZLE_OFFSET
+            )
         else:
             assert isinstance(p, Move | Turn)
             ctrl = TimedVelocityController(p, s, self.limits)
@@ -291,8 +323,15 @@ class CyeEnv(gym.Env):
         m, d = self.model, self.data
         sd = d.sensordata
         s = self._sensor
-        le, re_, ls, rs, lf, rf = (s["left_encoder"], s["right_encoder"], s["left_speed"],
-                                   s["right_speed"], s["left_effort"], s["right_effort"])
+        le, re_, ls, rs, lf, rf = (
+            s["left_encoder"],
+            s["right_encoder"],
+            s["left_speed"],
+            s["right_speed"],
+            s["left_effort"],
+            s["right_effort"],
+        )
+        touch = self._touch_adr
         bumped = False
         for _ in range(self.ticks):
             ctrl = self._controller
@@ -302,8 +341,13 @@ class CyeEnv(gym.Env):
                 if ctrl.status is not PrimitiveStatus.RUNNING:
                     self._status = ctrl.status
                     self._error = ctrl.error
-                    events.append({"kind": ctrl.name, "status": self._status.name.lower(),
-                                   "error": ctrl.error})
+                    events.append(
+                        {
+                            "kind": ctrl.name,
+                            "status": self._status.name.lower(),
+                            "error": ctrl.error,
+                        }
+                    )
             else:
                 v, omega, brake = 0.0, 0.0, True
             left, right = self.drive.wheel_speeds(v, omega, self.dt_control, brake)
@@ -312,15 +356,20 @@ class CyeEnv(gym.Env):
             mujoco.mj_step(m, d, nstep=self.substeps)
             self.time += self.dt_control
             self.odometry.update(sd[le], sd[re_], self.dt_control)
-            bumped = self.bumper.update((left, right), (sd[ls], sd[rs]), (sd[lf], sd[rf]),
-                                        self.dt_control)
+            bumped = self.bumper.update(
+                (left, right), (sd[ls], sd[rs]), (sd[lf], sd[rf]), self.dt_control
+            )
             if bumped:
                 self._bumped_step = True
                 self.bumps += 1
             if self.vacuum_on:
                 self._stamp_nozzle()
-            if d.ncon:
-                self._check_collision()
+            if not self._collided_step:
+                for adr in touch:
+                    if sd[adr] > 0:
+                        self.collisions += 1
+                        self._collided_step = True
+                        break
         self._record()
 
     def _stamp_nozzle(self) -> None:
@@ -331,18 +380,6 @@ class CyeEnv(gym.Env):
         ax, ay = mat[1], mat[4]
         norm = math.hypot(ax, ay) or 1.0
         self.coverage.stamp(pos[0], pos[1], ax / norm, ay / norm)
-
-    def _check_collision(self) -> None:
-        d = self.data
-        n = d.ncon
-        g1 = d.contact.geom1[:n]
-        g2 = d.contact.geom2[:n]
-        robot1, robot2 = self._robot_geom[g1], self._robot_geom[g2]
-        hit = (robot1 & ~robot2 & (g2 != self._floor_geom)) | (robot2 & ~robot1 & (g1 != self._floor_geom))
-        if hit.any():
-            if not self._collided_step:
-                self.collisions += 1
-            self._collided_step = True
 
     # ------------------------------------------------------------------ observation
     def _true_pose(self) -> tuple[float, float, float]:
@@ -393,8 +430,14 @@ class CyeEnv(gym.Env):
         """Cleaned fraction of each `coverage_cell`-sized square of the room (float32)."""
         cov = self.coverage
         k = max(1, int(round(self.coverage_cell / cov.resolution)))
-        ny, nx = self.observation_space["coverage"].shape if self.include_coverage_map else (
-            int(math.ceil(cov.cleaned.shape[0] / k)), int(math.ceil(cov.cleaned.shape[1] / k)))
+        ny, nx = (
+            self.observation_space["coverage"].shape
+            if self.include_coverage_map
+            else (
+                int(math.ceil(cov.cleaned.shape[0] / k)),
+                int(math.ceil(cov.cleaned.shape[1] / k)),
+            )
+        )
         padded = np.zeros((ny * k, nx * k), dtype=np.float32)
         free = np.zeros_like(padded)
         padded[: cov.cleaned.shape[0], : cov.cleaned.shape[1]] = cov.cleaned & cov.free
@@ -408,8 +451,11 @@ class CyeEnv(gym.Env):
         return {
             "true_pose": np.array([tx, ty, tth]),
             "sim_time": self.time,
-            "primitive": {"kind": ACTIVE_NAMES[self._active], "status": self._status.name.lower(),
-                          "error": self._error},
+            "primitive": {
+                "kind": ACTIVE_NAMES[self._active],
+                "status": self._status.name.lower(),
+                "error": self._error,
+            },
             "events": events,
             "cleaned_area": cleaned,
             "coverage": self.coverage.fraction,
@@ -443,7 +489,9 @@ class CyeEnv(gym.Env):
         return False
 
     # ------------------------------------------------------------------ unknown obstacles
-    def _parse_obstacles(self, raw: object, room: W.Room) -> list[tuple[float, float, float, float]]:
+    def _parse_obstacles(
+        self, raw: object, room: W.Room
+    ) -> list[tuple[float, float, float, float]]:
         out = []
         if not isinstance(raw, list | tuple):
             raise ValueError(f"options['obstacles'] must be a list, got {type(raw).__name__}")
@@ -455,13 +503,17 @@ class CyeEnv(gym.Env):
                     vals = tuple(ob)  # type: ignore[arg-type]
                 x, y, hx, hy = (float(v) for v in vals)
             except (KeyError, TypeError, ValueError):
-                raise ValueError(f"options['obstacles'][{i}] must be {{x, y[, half_x, half_y]}} "
-                                 f"or (x, y, half_x, half_y), got {ob!r}") from None
+                raise ValueError(
+                    f"options['obstacles'][{i}] must be {{x, y[, half_x, half_y]}} "
+                    f"or (x, y, half_x, half_y), got {ob!r}"
+                ) from None
             if not all(math.isfinite(v) for v in (x, y, hx, hy)):
                 raise ValueError(f"options['obstacles'][{i}] must be finite, got {ob!r}")
             if not (0 <= x <= room.size[0] and 0 <= y <= room.size[1]):
-                raise ValueError(f"options['obstacles'][{i}] at ({x}, {y}) is outside the room "
-                                 f"[0, {room.size[0]}] x [0, {room.size[1]}]")
+                raise ValueError(
+                    f"options['obstacles'][{i}] at ({x}, {y}) is outside the room "
+                    f"[0, {room.size[0]}] x [0, {room.size[1]}]"
+                )
             if not (0.02 <= hx <= 1.0 and 0.02 <= hy <= 1.0):
                 raise ValueError(f"options['obstacles'][{i}] half sizes must be in [0.02, 1.0] m")
             out.append((x, y, hx, hy))
@@ -482,9 +534,9 @@ class CyeEnv(gym.Env):
             raise ValueError(f"options['start'] ({x}, {y}) is outside the room")
         return x, y, th
 
-    def _random_obstacles(self, n: int, start: tuple[float, float],
-                          given: list[tuple[float, float, float, float]]
-                          ) -> list[tuple[float, float, float, float]]:
+    def _random_obstacles(
+        self, n: int, start: tuple[float, float], given: list[tuple[float, float, float, float]]
+    ) -> list[tuple[float, float, float, float]]:
         """Scatter `n` boxes on free floor, away from the start, the dock and each other."""
         out: list[tuple[float, float, float, float]] = []
         clearance = self.known_map.clearance()

@@ -1,4 +1,4 @@
-"""Differential-drive kinematics with the Cye's limits: body velocity (v, omega) <-> wheel speeds."""
+"""Differential drive with the Cye's limits: body velocity (v, omega) <-> wheel speeds."""
 
 from __future__ import annotations
 
@@ -13,8 +13,14 @@ class DiffDrive:
     path's curvature.
     """
 
-    def __init__(self, wheel_radius: float, wheel_base: float, max_wheel_speed: float,
-                 max_accel: float = 1.5, max_alpha: float = 6.0) -> None:
+    def __init__(
+        self,
+        wheel_radius: float,
+        wheel_base: float,
+        max_wheel_speed: float,
+        max_accel: float = 1.5,
+        max_alpha: float = 6.0,
+    ) -> None:
         self.r = wheel_radius
         self.b = wheel_base
         self.max_wheel_speed = max_wheel_speed
@@ -27,7 +33,9 @@ class DiffDrive:
         self.v = 0.0
         self.omega = 0.0
 
-    def wheel_speeds(self, v: float, omega: float, dt: float, brake: bool = False) -> tuple[float, float]:
+    def wheel_speeds(
+        self, v: float, omega: float, dt: float, brake: bool = False
+    ) -> tuple[float, float]:
         """Slew toward (v, omega) over `dt` and return (left, right) wheel speeds in rad/s.
 
         `brake` doubles the deceleration limits (Stop brakes hard).

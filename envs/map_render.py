@@ -56,8 +56,11 @@ def render_map(env: CyeEnv, scale: int = 4) -> np.ndarray:
     x, y, th = env.true_trajectory[-1] if env.true_trajectory else (0.0, 0.0, 0.0)
     c, s = math.cos(th), math.sin(th)
     corners = [(0.125, 0.205), (0.125, -0.205), (-0.125, -0.205), (-0.125, 0.205)]
-    draw.polygon([px(x + c * u - s * v, y + s * u + c * v) for u, v in corners],
-                 fill=ROBOT, outline=(0, 0, 0))
+    draw.polygon(
+        [px(x + c * u - s * v, y + s * u + c * v) for u, v in corners],
+        fill=ROBOT,
+        outline=(0, 0, 0),
+    )
     draw.line([px(x, y), px(x + 0.25 * c, y + 0.25 * s)], fill=(0, 0, 0), width=2)
     dx, dy, _ = env.world.room.dock
     draw.rectangle([px(dx - 0.3, dy + 0.28), px(dx + 0.3, dy - 0.28)], outline=PLAN, width=1)

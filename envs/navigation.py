@@ -13,8 +13,9 @@ from cye.envs.planning import GridPlanner, Path, PlanningError
 class Navigator:
     """Known map + learned obstacles, with a planner kept in sync."""
 
-    def __init__(self, known: OccupancyGrid, inflation: float = 0.25,
-                 bump_radius: float = 0.15) -> None:
+    def __init__(
+        self, known: OccupancyGrid, inflation: float = 0.25, bump_radius: float = 0.15
+    ) -> None:
         self.known = known
         self.inflation = inflation
         self.bump_radius = bump_radius

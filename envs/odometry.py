@@ -22,15 +22,20 @@ class Odometry:
         self.base_scale = 1.0
         self.tick_noise = 0.0
         self._rng: np.random.Generator | None = None
+        self._noise = []
+        self._next = 0
         self.reset(0.0, 0.0, 0.0, 0.0, 0.0)
 
-    def calibrate(self, rng: np.random.Generator, radius_error: float, base_error: float,
-                  tick_noise: float) -> None:
+    def calibrate(
+        self, rng: np.random.Generator, radius_error: float, base_error: float, tick_noise: float
+    ) -> None:
         """Draw this episode's calibration errors (relative std devs) from `rng`."""
         self._rng = rng
         self.radius_scale = tuple(1.0 + radius_error * rng.standard_normal(2))  # type: ignore[assignment]
         self.base_scale = 1.0 + base_error * rng.standard_normal()
         self.tick_noise = tick_noise
+        self._noise: list[list[float]] = []
+        self._next = 0
 
     def reset(self, x: float, y: float, theta: float, left: float, right: float) -> None:
         """Set the pose estimate and the encoder readings it corresponds to."""
@@ -45,7 +50,11 @@ class Odometry:
         d_right = (right - self._right) * self.wheel_radius * self.radius_scale[1]
         self._left, self._right = left, right
         if self.tick_noise and self._rng is not None:
-            noise = self._rng.standard_normal(2) * self.tick_noise
+            if self._next >= len(self._noise):  # draw in batches: one rng call per 512 ticks
+                self._noise = (self._rng.standard_normal((512, 2)) * self.tick_noise).tolist()
+                self._next = 0
+            noise = self._noise[self._next]
+            self._next += 1
             d_left += noise[0]
             d_right += noise[1]
         ds = 0.5 * (d_left + d_right)

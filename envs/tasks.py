@@ -21,8 +21,13 @@ from cye.envs.cye_env import CyeEnv
 class VacuumEnv(CyeEnv):
     """Clean the room's floor (see module doc)."""
 
-    def __init__(self, coverage_target: float = 0.8, collision_penalty: float = 0.05,
-                 time_penalty: float = 0.001, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        coverage_target: float = 0.8,
+        collision_penalty: float = 0.05,
+        time_penalty: float = 0.001,
+        **kwargs: Any,
+    ) -> None:
         if not 0.0 < coverage_target <= 1.0:
             raise ValueError(f"coverage_target must be in (0, 1], got {coverage_target}")
         self.coverage_target = coverage_target
@@ -40,8 +45,13 @@ class VacuumEnv(CyeEnv):
 class GotoEnv(CyeEnv):
     """Reach a sampled goal (see module doc)."""
 
-    def __init__(self, goal_tolerance: float = 0.2, time_penalty: float = 0.01,
-                 min_goal_distance: float = 1.0, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        goal_tolerance: float = 0.2,
+        time_penalty: float = 0.01,
+        min_goal_distance: float = 1.0,
+        **kwargs: Any,
+    ) -> None:
         self.goal_tolerance = goal_tolerance
         self.time_penalty = time_penalty
         self.min_goal_distance = min_goal_distance
@@ -51,11 +61,13 @@ class GotoEnv(CyeEnv):
     def _make_observation_space(self) -> spaces.Dict:
         base = super()._make_observation_space()
         w, h = self.world.room.size
-        return spaces.Dict({**base.spaces, "goal": spaces.Box(np.zeros(2), np.array([w, h]),
-                                                              dtype=np.float64)})
+        return spaces.Dict(
+            {**base.spaces, "goal": spaces.Box(np.zeros(2), np.array([w, h]), dtype=np.float64)}
+        )
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[dict[str, Any], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
         options = dict(options or {})
         goal = options.pop("goal", None)
         if goal is not None:

@@ -24,6 +24,10 @@ from cye.envs.occupancy import OccupancyGrid
 #: Robot facts used by the controllers (see assets/cye.xml and DESIGN.md).
 WHEEL_RADIUS = 0.065
 WHEEL_BASE = 0.394
+#: The wheel base dead reckoning uses, calibrated as on a real robot (UMBmark-style spins in
+#: place): the tyres touch the floor over their 22 mm width, so the robot turns as if its
+#: wheels were slightly further apart than their centres.
+ODOMETRY_WHEEL_BASE = 0.4005
 TOP_SPEED = 0.91  # m/s
 MAX_WHEEL_SPEED = TOP_SPEED / WHEEL_RADIUS  # rad/s
 ROBOT_HEIGHT = 0.145  # top of the lid; furniture above this is driven under
@@ -60,7 +64,9 @@ class Room:
         furniture = tuple(data.get("furniture", ()))
         for item in furniture:
             if item.get("type") not in ("box", "cylinder", "chair"):
-                raise ValueError(f"furniture {item.get('name')!r}: unknown type {item.get('type')!r}")
+                raise ValueError(
+                    f"furniture {item.get('name')!r}: unknown type {item.get('type')!r}"
+                )
         return cls(
             name=str(data.get("name", "room")),
             size=size,  # type: ignore[arg-type]
@@ -98,6 +104,7 @@ class World:
     unknown_slots: list[int] = field(default_factory=list)  # mocap ids
     unknown_geoms: list[int] = field(default_factory=list)  # geom ids (one per slot)
     range_sensor_names: list[str] = field(default_factory=list)
+    touch_sensor_names: list[str] = field(default_factory=list)
 
     def body(self, name: str) -> int:
         """Body id by name."""
@@ -115,10 +122,17 @@ class World:
         return int(self.model.sensor_adr[sid])
 
 
-def _add_box(body: Any, name: str, pos: list[float], size: list[float], rgba: list[float],
-             yaw: float = 0.0) -> None:
-    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size, rgba=rgba,
-                  euler=[0.0, 0.0, yaw])
+def _add_box(
+    body: Any, name: str, pos: list[float], size: list[float], rgba: list[float], yaw: float = 0.0
+) -> None:
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=pos,
+        size=size,
+        rgba=rgba,
+        euler=[0.0, 0.0, yaw],
+    )
 
 
 def _add_chair(world: Any, item: dict[str, Any]) -> None:
@@ -129,16 +143,21 @@ def _add_chair(world: Any, item: dict[str, Any]) -> None:
     c, s = math.cos(yaw), math.sin(yaw)
     rgba = item.get("rgba", [0.5, 0.35, 0.22, 1])
     for k, (dx, dy) in enumerate(((0.19, 0.19), (0.19, -0.19), (-0.19, 0.19), (-0.19, -0.19))):
-        world.add_geom(name=f"{name}_leg_{k + 1}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                       pos=[x + c * dx - s * dy, y + s * dx + c * dy, 0.22], size=[0.02, 0.22],
-                       rgba=rgba)
+        world.add_geom(
+            name=f"{name}_leg_{k + 1}",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[x + c * dx - s * dy, y + s * dx + c * dy, 0.22],
+            size=[0.02, 0.22],
+            rgba=rgba,
+        )
     _add_box(world, f"{name}_seat", [x, y, 0.46], [0.22, 0.22, 0.025], rgba, yaw)
     bx, by = x - 0.2 * c, y - 0.2 * s
     _add_box(world, f"{name}_back", [bx, by, 0.7], [0.02, 0.22, 0.22], rgba, yaw)
 
 
-def build_world(room: Room, n_unknown_slots: int = 4, range_sensors: bool = False,
-                n_range_beams: int = 5) -> World:
+def build_world(
+    room: Room, n_unknown_slots: int = 4, range_sensors: bool = False, n_range_beams: int = 5
+) -> World:
     """Compile the Cye inside `room`.
 
     `range_sensors` adds `n_range_beams` MuJoCo rangefinders fanned over the front half-plane,
@@ -161,30 +180,77 @@ def build_world(room: Room, n_unknown_slots: int = 4, range_sensors: bool = Fals
         if item["type"] == "box":
             _add_box(wb, item["name"], item["pos"], item["size"], rgba, float(item.get("yaw", 0)))
         elif item["type"] == "cylinder":
-            wb.add_geom(name=item["name"], type=mujoco.mjtGeom.mjGEOM_CYLINDER, pos=item["pos"],
-                        size=item["size"], rgba=rgba)
+            wb.add_geom(
+                name=item["name"],
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                pos=item["pos"],
+                size=item["size"],
+                rgba=rgba,
+            )
         else:
             _add_chair(wb, item)
 
     # The dock: a flat visual plate (no collision) where GoHome ends.
     dx, dy, dth = room.dock
-    wb.add_geom(name="dock", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[dx, dy, 0.002],
-                size=[0.3, 0.28, 0.002], euler=[0, 0, dth], rgba=[0.2, 0.6, 0.9, 0.6],
-                contype=0, conaffinity=0, group=1)
+    wb.add_geom(
+        name="dock",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[dx, dy, 0.002],
+        size=[0.3, 0.28, 0.002],
+        euler=[0, 0, dth],
+        rgba=[0.2, 0.6, 0.9, 0.6],
+        contype=0,
+        conaffinity=0,
+        group=1,
+    )
 
     for k in range(n_unknown_slots):
-        body = wb.add_body(name=f"{UNKNOWN_SLOT_PREFIX}{k}", mocap=True,
-                           pos=[-10.0 - k, -10.0, PARKED_Z])
-        body.add_geom(name=f"{UNKNOWN_SLOT_PREFIX}{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=[0.15, 0.15, 0.2], rgba=[0.85, 0.2, 0.2, 1])
+        body = wb.add_body(
+            name=f"{UNKNOWN_SLOT_PREFIX}{k}", mocap=True, pos=[-10.0 - k, -10.0, PARKED_Z]
+        )
+        body.add_geom(
+            name=f"{UNKNOWN_SLOT_PREFIX}{k}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.15, 0.15, 0.2],
+            rgba=[0.85, 0.2, 0.2, 1],
+        )
+
+    # Collision sensors, computed by MuJoCo: contacts between the robot (with its wagon) and
+    # the walls/furniture (world body), and each unknown-obstacle slot.
+    touch = [("touch_room", "world")] + [
+        (f"touch_{UNKNOWN_SLOT_PREFIX}{k}", f"{UNKNOWN_SLOT_PREFIX}{k}")
+        for k in range(n_unknown_slots)
+    ]
+    found = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
+    for name, other in touch:
+        spec.add_sensor(
+            name=name,
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_XBODY,
+            objname="cye",
+            reftype=mujoco.mjtObj.mjOBJ_BODY,
+            refname=other,
+            intprm=[found, 0, 1],
+        )
 
     cam_h = max(w, h) * 1.05
     wb.add_camera(name="top", pos=[w / 2, h / 2, cam_h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=70)
     cye = spec.body("cye")
-    cye.add_camera(name="chase", pos=[-1.6, 0, 1.1], xyaxes=[0, -1, 0, 0.5, 0, 0.87],
-                   mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, fovy=60)
-    wb.add_light(name="sun", pos=[w / 2, h / 2, 4.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                 diffuse=[0.5, 0.5, 0.5], castshadow=False)
+    cye.add_camera(
+        name="chase",
+        pos=[-1.6, 0, 1.1],
+        xyaxes=[0, -1, 0, 0.5, 0, 0.87],
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        fovy=60,
+    )
+    wb.add_light(
+        name="sun",
+        pos=[w / 2, h / 2, 4.0],
+        dir=[0, 0, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.5, 0.5, 0.5],
+        castshadow=False,
+    )
 
     beam_names: list[str] = []
     if range_sensors:
@@ -192,14 +258,28 @@ def build_world(room: Room, n_unknown_slots: int = 4, range_sensors: bool = Fals
         for k, ang in enumerate(np.linspace(-math.pi / 2, math.pi / 2, n_range_beams)):
             name = f"range_{k}"
             # a rangefinder measures along its site's +z axis: point it along `ang` in the plane
-            chassis.add_site(name=name, pos=[0.11 * math.cos(ang), 0.11 * math.sin(ang), 0.09],
-                             zaxis=[math.cos(ang), math.sin(ang), 0.0])
-            spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
-                            objtype=mujoco.mjtObj.mjOBJ_SITE, objname=name, cutoff=5.0)
+            chassis.add_site(
+                name=name,
+                pos=[0.11 * math.cos(ang), 0.11 * math.sin(ang), 0.09],
+                zaxis=[math.cos(ang), math.sin(ang), 0.0],
+            )
+            spec.add_sensor(
+                name=name,
+                type=mujoco.mjtSensor.mjSENS_RANGEFINDER,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                objname=name,
+                cutoff=5.0,
+                intprm=[1 << int(mujoco.mjtRayDataField.mjRAYDATA_DIST), 0, 0],
+            )
             beam_names.append(name)
 
     model = spec.compile()
-    world = World(model=model, room=room, range_sensor_names=beam_names)
+    world = World(
+        model=model,
+        room=room,
+        range_sensor_names=beam_names,
+        touch_sensor_names=[name for name, _ in touch],
+    )
     for k in range(n_unknown_slots):
         bid = world.body(f"{UNKNOWN_SLOT_PREFIX}{k}")
         world.unknown_slots.append(int(model.body_mocapid[bid]))
@@ -252,15 +332,18 @@ def known_occupancy(world: World, resolution: float = 0.05) -> OccupancyGrid:
     return OccupancyGrid(occupied, resolution, (0.0, 0.0))
 
 
-def place_unknown_obstacles(world: World, data: mujoco.MjData,
-                            obstacles: list[tuple[float, float, float, float]]) -> None:
+def place_unknown_obstacles(
+    world: World, data: mujoco.MjData, obstacles: list[tuple[float, float, float, float]]
+) -> None:
     """Put boxes (x, y, half_x, half_y) into the unknown-obstacle slots; park the rest.
 
     Resizing a geom at run time needs its bounding sphere and box updated too, which is what
     MuJoCo's broad phase reads.
     """
     if len(obstacles) > len(world.unknown_slots):
-        raise ValueError(f"at most {len(world.unknown_slots)} unknown obstacles, got {len(obstacles)}")
+        raise ValueError(
+            f"at most {len(world.unknown_slots)} unknown obstacles, got {len(obstacles)}"
+        )
     model = world.model
     for k, (mocap, geom) in enumerate(zip(world.unknown_slots, world.unknown_geoms, strict=True)):
         if k < len(obstacles):

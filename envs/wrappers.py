@@ -41,25 +41,48 @@ def _bounds(env: gym.Env) -> Any:
 class DiscretePrimitives(gym.ActionWrapper):
     """Discrete(n) over a fixed menu of primitives; `primitives` lists them in index order."""
 
-    def __init__(self, env: gym.Env, cell: float = 1.0, speed: float = 0.4, turn_rate: float = 1.0,
-                 duration: float = 1.0, area_cells: bool = True) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        cell: float = 1.0,
+        speed: float = 0.4,
+        turn_rate: float = 1.0,
+        duration: float = 1.0,
+        area_cells: bool = True,
+    ) -> None:
         super().__init__(env)
         b = _bounds(env)
         menu: list[Primitive] = [
-            Continue(), Stop(), GoHome(), Vacuum(on=False), Vacuum(on=True),
-            Move(v=speed, duration=duration), Move(v=-speed, duration=duration),
+            Continue(),
+            Stop(),
+            GoHome(),
+            Vacuum(on=False),
+            Vacuum(on=True),
+            Move(v=speed, duration=duration),
+            Move(v=-speed, duration=duration),
             Move(v=speed, direction=math.pi / 2, duration=duration),
             Move(v=speed, direction=-math.pi / 2, duration=duration),
-            Turn(omega=turn_rate, duration=duration), Turn(omega=-turn_rate, duration=duration),
+            Turn(omega=turn_rate, duration=duration),
+            Turn(omega=-turn_rate, duration=duration),
         ]
         nx, ny = int(math.ceil(b.width / cell)), int(math.ceil(b.height / cell))
-        centres = [(min((i + 0.5) * cell, b.width), min((j + 0.5) * cell, b.height))
-                   for j in range(ny) for i in range(nx)]
+        centres = [
+            (min((i + 0.5) * cell, b.width), min((j + 0.5) * cell, b.height))
+            for j in range(ny)
+            for i in range(nx)
+        ]
         menu += [Goto(x=x, y=y) for x, y in centres]
         if area_cells:
-            menu += [AreaCoverage(x0=i * cell, y0=j * cell, x1=min((i + 1) * cell, b.width),
-                                  y1=min((j + 1) * cell, b.height))
-                     for j in range(ny) for i in range(nx)]
+            menu += [
+                AreaCoverage(
+                    x0=i * cell,
+                    y0=j * cell,
+                    x1=min((i + 1) * cell, b.width),
+                    y1=min((j + 1) * cell, b.height),
+                )
+                for j in range(ny)
+                for i in range(nx)
+            ]
         self.primitives: tuple[Primitive, ...] = tuple(menu)
         self.action_space = spaces.Discrete(len(menu))
 
@@ -72,7 +95,7 @@ class DiscretePrimitives(gym.ActionWrapper):
 
 
 class BoxPrimitives(gym.ActionWrapper):
-    """Box(-1, 1, (8 + 12,)): primitive scores, then Goto(2), Area(4), Vacuum(1), Move(3), Turn(2)."""
+    """Box(-1, 1, (20,)): 8 primitive scores, then Goto 2, Area 4, Vacuum 1, Move 3, Turn 2."""
 
     _layout = (("goto", 2), ("area_coverage", 4), ("vacuum", 1), ("move", 3), ("turn", 2))
 
@@ -80,13 +103,16 @@ class BoxPrimitives(gym.ActionWrapper):
         super().__init__(env)
         b = _bounds(env)
         self._low = {
-            "goto": np.array([0.0, 0.0]), "area_coverage": np.zeros(4),
-            "move": np.array([-b.max_speed, -math.pi, 0.05]), "turn": np.array([-b.max_turn_rate, 0.05]),
+            "goto": np.array([0.0, 0.0]),
+            "area_coverage": np.zeros(4),
+            "move": np.array([-b.max_speed, -math.pi, 0.05]),
+            "turn": np.array([-b.max_turn_rate, 0.05]),
         }
         self._high = {
             "goto": np.array([b.width, b.height]),
             "area_coverage": np.array([b.width, b.height, b.width, b.height]),
-            "move": np.array([b.max_speed, math.pi, 10.0]), "turn": np.array([b.max_turn_rate, 10.0]),
+            "move": np.array([b.max_speed, math.pi, 10.0]),
+            "turn": np.array([b.max_turn_rate, 10.0]),
         }
         n = len(PRIMITIVE_TYPES) + sum(k for _, k in self._layout)
         self.action_space = spaces.Box(-1.0, 1.0, (n,), dtype=np.float32)
@@ -106,7 +132,7 @@ class BoxPrimitives(gym.ActionWrapper):
         params: dict[str, np.ndarray] = {}
         offset = len(PRIMITIVE_TYPES)
         for name, k in self._layout:
-            params[name] = a[offset:offset + k]
+            params[name] = a[offset : offset + k]
             offset += k
         cls = PRIMITIVE_TYPES[kind]
         if cls in (Continue, Stop, GoHome):
@@ -141,12 +167,19 @@ class RunToCompletion(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         total, steps = float(reward), 1
         events = list(info.get("events", ()))
-        while (obs["status"] == PrimitiveStatus.RUNNING and not (terminated or truncated)
-               and base.time - start < self.max_duration):  # type: ignore[attr-defined]
+        while (
+            obs["status"] == PrimitiveStatus.RUNNING
+            and not (terminated or truncated)
+            and base.time - start < self.max_duration
+        ):  # type: ignore[attr-defined]
             obs, reward, terminated, truncated, info = self.env.step(Continue())
             total += float(reward)
             steps += 1
             events += info.get("events", ())
-        info = dict(info, events=events, elapsed_time=base.time - start,  # type: ignore[attr-defined]
-                    decision_steps=steps)
+        info = dict(
+            info,
+            events=events,
+            elapsed_time=base.time - start,  # type: ignore[attr-defined]
+            decision_steps=steps,
+        )
         return obs, total, terminated, truncated, info

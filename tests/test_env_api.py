@@ -1,0 +1,168 @@
+"""The envs are what a Gymnasium user expects: registered, checked, seeded, strict on input."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from cye.envs.wrappers import BoxPrimitives, DiscretePrimitives, RunToCompletion
+from cye.types import AreaCoverage, Continue, Goto, Move, PrimitiveStatus, Turn, Vacuum
+
+ENV_IDS = ["cye/Vacuum-v0", "cye/Goto-v0", "cye/Interactive-v0"]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_env_checker_passes(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped)
+    env.close()
+
+
+@pytest.mark.parametrize("wrapper", [DiscretePrimitives, BoxPrimitives])
+def test_sb3_env_checker_passes_on_the_flat_wrappers(wrapper):
+    env = wrapper(gym.make("cye/Vacuum-v0").unwrapped)
+    sb3_check_env(env)
+    assert not isinstance(env.action_space, gym.spaces.Dict | gym.spaces.Tuple | gym.spaces.OneOf)
+
+
+def test_native_action_space_is_the_primitive_set():
+    env = gym.make("cye/Interactive-v0").unwrapped
+    assert isinstance(env.action_space, gym.spaces.OneOf)
+    assert len(env.action_space.spaces) == 8
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):  # native samples are accepted
+        obs, *_ = env.step(env.action_space.sample())
+    assert env.observation_space.contains(obs)
+
+
+def _rollout(env, seed, actions):
+    obs, _ = env.reset(seed=seed, options={"random_obstacles": 1})
+    trace = [obs["pose"].copy()]
+    for a in actions:
+        obs, r, *_, info = env.step(a)
+        trace.append(np.concatenate([obs["pose"], info["true_pose"], [r]]))
+    return np.concatenate(trace)
+
+
+def test_reset_with_a_seed_reproduces_the_episode_exactly():
+    env = gym.make("cye/Vacuum-v0").unwrapped
+    actions = [Vacuum(on=True), Goto(x=4.0, y=3.0)] + [Continue()] * 20 + [Turn(omega=1.0)] * 3
+    a = _rollout(env, 7, actions)
+    b = _rollout(env, 7, actions)
+    c = _rollout(env, 8, actions)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_odometry_drifts_from_the_true_pose_which_is_in_info(empty_room):
+    empty_room.reset(seed=3)
+    for _ in range(40):
+        obs, *_, info = empty_room.step(Move(v=0.5, direction=0.0, duration=10.0))
+        empty_room.step(Turn(omega=2.0, duration=0.4))
+    drift = np.hypot(*(obs["pose"][:2] - info["true_pose"][:2]))
+    assert 0.0 < drift < 1.0
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (Goto(x=7.0, y=1.0), r"Goto\.x=7 is outside \[0, 6\]"),
+        (Goto(x=1.0, y=-0.5), r"Goto\.y=-0.5 is outside \[0, 5\]"),
+        (Move(v=2.0), r"Move\.v=2 is outside"),
+        (Turn(omega=1.0, duration=0.0), r"Turn\.duration=0 is outside"),
+        ((2, np.array([np.nan, 1.0])), "finite"),
+        ((2, np.array([1.0])), "takes 2 parameter"),
+        ((9, 0), "outside \\[0, 7\\]"),
+        ("go", "an action is a primitive"),
+    ],
+)
+def test_bad_actions_raise_and_leave_the_state_unchanged(living_room, action, message):
+    living_room.reset(seed=0)
+    living_room.step(Goto(x=2.0, y=2.0))
+    before = (living_room.data.qpos.copy(), living_room.time, living_room.odometry_pose)
+    with pytest.raises(ValueError, match=message):
+        living_room.step(action)
+    assert np.array_equal(living_room.data.qpos, before[0])
+    assert living_room.time == before[1] and living_room.odometry_pose == before[2]
+
+
+def test_goto_into_furniture_fails_with_a_reason_in_info(living_room):
+    living_room.reset(seed=0)
+    obs, _, _, _, info = living_room.step(Goto(x=3.0, y=4.5))  # the sofa
+    assert obs["status"] == PrimitiveStatus.FAILED
+    assert "inside an obstacle" in info["primitive"]["error"]
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"obstacles": [{"x": 9.0, "y": 1.0}]}, "outside the room"),
+        ({"obstacles": [{"x": math.nan, "y": 1.0}]}, "finite"),
+        ({"start": (1.0, 2.0)}, r"\(x, y, theta\)"),
+        ({"random_obstacles": 9}, "obstacle slots"),
+        ({"room": "ballroom"}, "unknown room"),
+        ({"colour": "red"}, "unknown reset option"),
+    ],
+)
+def test_bad_reset_options_raise_before_anything_changes(living_room, options, message):
+    living_room.reset(seed=0)
+    living_room.step(Move(v=0.4))
+    qpos = living_room.data.qpos.copy()
+    with pytest.raises(ValueError, match=message):
+        living_room.reset(seed=1, options=options)
+    assert np.array_equal(living_room.data.qpos, qpos)
+
+
+def test_observations_never_contain_nan_even_when_pushing_into_a_wall(empty_room):
+    empty_room.reset(seed=0, options={"start": (5.5, 2.5, 0.0)})
+    for _ in range(30):
+        obs, *_ = empty_room.step(Move(v=0.9, duration=10.0))
+        assert np.all(np.isfinite(obs["pose"])) and np.all(np.isfinite(obs["velocity"]))
+        assert empty_room.observation_space.contains(obs)
+
+
+def test_room_variants_by_reset_option(living_room):
+    living_room.reset(seed=0, options={"room": "empty_room"})
+    assert living_room.world.room.name == "empty_room"
+    assert not living_room.known_map.is_occupied(3.0, 4.5)
+
+
+def test_optional_coverage_map_and_range_observations():
+    env = gym.make("cye/Vacuum-v0", include_coverage_map=True, range_sensors=True).unwrapped
+    obs, _ = env.reset(seed=0)
+    assert obs["coverage"].shape == (20, 24) and obs["range"].shape == (5,)
+    assert np.all(obs["range"] > 0)
+    assert env.observation_space.contains(obs)
+
+
+def test_vacuum_reward_is_newly_cleaned_area():
+    env = gym.make("cye/Vacuum-v0", room="empty_room").unwrapped
+    env.reset(seed=0)
+    _, r_off, *_ = env.step(Move(v=0.5, duration=5.0))
+    env.step(Vacuum(on=True))
+    rewards = [env.step(Continue())[1] for _ in range(5)]
+    assert r_off < 0  # time cost, nothing cleaned with the vacuum off
+    assert sum(rewards) > 0.05  # ~0.5 m/s x 1 s x 0.3 m nozzle
+
+
+def test_run_to_completion_reports_elapsed_time():
+    env = DiscretePrimitives(RunToCompletion(gym.make("cye/Interactive-v0").unwrapped))
+    env.reset(seed=0)
+    goto_index = next(
+        i for i, p in enumerate(env.primitives) if isinstance(p, Goto) and (p.x, p.y) == (2.5, 1.5)
+    )
+    obs, _, _, _, info = env.step(goto_index)
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED
+    assert 1.0 < info["elapsed_time"] < 60.0
+
+
+def test_discrete_menu_has_goto_and_area_coverage_per_grid_cell():
+    env = DiscretePrimitives(gym.make("cye/Vacuum-v0").unwrapped, cell=1.0)
+    gotos = [p for p in env.primitives if isinstance(p, Goto)]
+    areas = [p for p in env.primitives if isinstance(p, AreaCoverage)]
+    assert len(gotos) == len(areas) == 30
+    with pytest.raises(ValueError, match="outside Discrete"):
+        env.step(len(env.primitives))

@@ -1,0 +1,135 @@
+"""Each primitive of Table 3 does its job in the physics, judged on the simulator's truth."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import run_until_done
+
+from cye.types import AreaCoverage, GoHome, Goto, Move, PrimitiveStatus, Stop, Turn, Vacuum
+
+
+def _distance(info, x, y):
+    return math.hypot(info["true_pose"][0] - x, info["true_pose"][1] - y)
+
+
+@pytest.mark.parametrize("goal", [(5.0, 1.0), (2.0, 3.4), (5.2, 4.2), (3.6, 2.3), (1.0, 2.5)])
+def test_goto_reaches_targets_across_the_room_around_the_furniture(living_room, goal):
+    living_room.reset(seed=0)
+    obs, info, _ = run_until_done(living_room, Goto(*goal))
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    assert _distance(info, *goal) < 0.25  # odometry tolerance 0.1 m + drift
+    assert info["collisions"] <= 1
+
+
+def test_goto_path_avoids_known_obstacles(living_room):
+    living_room.reset(seed=0)
+    obs, *_, info = living_room.step(Goto(x=5.2, y=4.2))
+    path = info["planned_path"]
+    assert path is not None and len(path) >= 2
+    hard = living_room.nav.planner.hard_zone
+    for x, y in np.linspace(path[:-1], path[1:], 20).reshape(-1, 2):
+        row, col = living_room.known_map.world_to_cell(x, y)
+        assert not hard[row, col]
+
+
+def test_unknown_obstacle_is_bumped_detected_planned_around_and_the_goal_reached(living_room):
+    living_room.reset(
+        seed=1, options={"obstacles": [{"x": 2.5, "y": 1.0, "half_x": 0.15, "half_y": 0.3}]}
+    )
+    obs, info, _ = run_until_done(living_room, Goto(x=4.0, y=1.0))
+    assert info["bumps"] >= 1  # it was not on the map: the robot had to feel it
+    assert living_room.nav.bumps, "the bump must be marked on the robot's map"
+    bx, by = living_room.nav.bumps[0]
+    assert math.hypot(bx - 2.5, by - 1.0) < 0.6
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    assert _distance(info, 4.0, 1.0) < 0.4
+
+
+def test_area_coverage_cleans_at_least_95_percent_of_a_free_rectangle(empty_room):
+    empty_room.reset(seed=1, options={"start": (1.5, 1.5, 0.0)})
+    empty_room.step(Vacuum(on=True))
+    rect = (2.0, 1.5, 4.0, 3.5)
+    obs, info, _ = run_until_done(empty_room, AreaCoverage(*rect))
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    assert empty_room.coverage.fraction_of(*rect) >= 0.95
+    assert info["collisions"] == 0
+
+
+def test_area_coverage_beside_furniture_keeps_clear_of_it(living_room):
+    # the armchair and a wall are within the wagon's turning reach of this rectangle's ends:
+    # the robot shortens those lane ends instead of swinging the wagon into them
+    living_room.reset(seed=1, options={"start": (1.5, 1.5, 0.0)})
+    living_room.step(Vacuum(on=True))
+    rect = (1.0, 3.0, 2.0, 3.6)
+    obs, info, _ = run_until_done(living_room, AreaCoverage(*rect))
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    assert living_room.coverage.fraction_of(*rect) >= 0.85
+    assert info["collisions"] == 0
+
+
+def test_area_coverage_of_a_blocked_rectangle_fails_with_a_reason(living_room):
+    living_room.reset(seed=0)
+    obs, _, _, _, info = living_room.step(AreaCoverage(2.2, 4.2, 3.8, 4.8))  # the sofa
+    assert obs["status"] == PrimitiveStatus.FAILED
+    assert "no free floor" in info["primitive"]["error"]
+
+
+def test_nothing_is_cleaned_with_the_vacuum_off(empty_room):
+    empty_room.reset(seed=0)
+    run_until_done(empty_room, Move(v=0.5, duration=3.0))
+    assert empty_room.coverage.fraction == 0.0
+
+
+def test_gohome_returns_to_the_dock(living_room):
+    living_room.reset(seed=0, options={"start": (4.5, 3.2, 1.0)})
+    obs, info, _ = run_until_done(living_room, GoHome())
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    dock = living_room.world.room.dock
+    assert _distance(info, dock[0], dock[1]) < 0.25
+    assert abs(math.remainder(info["true_pose"][2] - dock[2], 2 * math.pi)) < 0.25
+
+
+def test_move_and_turn_apply_velocity_for_their_duration(empty_room):
+    empty_room.reset(seed=0, options={"start": (2.0, 2.5, 0.0)})
+    obs, info, steps = run_until_done(empty_room, Move(v=0.5, duration=2.0))
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED
+    assert 0.7 < info["true_pose"][0] - 2.0 < 1.1  # ~0.5 m/s for 2 s, with acceleration
+    before = info["true_pose"][2]
+    obs, info, _ = run_until_done(empty_room, Turn(omega=1.0, duration=1.5))
+    turned = math.remainder(info["true_pose"][2] - before, 2 * math.pi)
+    assert 1.0 < turned < 1.7
+
+
+def test_move_toward_a_direction_turns_the_robot_that_way(empty_room):
+    empty_room.reset(seed=0, options={"start": (3.0, 1.5, 0.0)})
+    obs, info, _ = run_until_done(empty_room, Move(v=0.4, direction=math.pi / 2, duration=3.0))
+    assert info["true_pose"][1] - 1.5 > 0.5  # went left (north)
+    assert abs(math.remainder(info["true_pose"][2] - math.pi / 2, 2 * math.pi)) < 0.3
+
+
+def test_stop_brakes_a_moving_robot_quickly(empty_room):
+    empty_room.reset(seed=0, options={"start": (1.0, 2.5, 0.0)})
+    for _ in range(10):
+        obs, *_ = empty_room.step(Move(v=0.8, duration=5.0))
+    assert obs["velocity"][0] > 0.6
+    obs, *_ = empty_room.step(Stop())
+    obs, *_ = empty_room.step(Stop()) if obs["status"] == PrimitiveStatus.RUNNING else (obs,)
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED
+    assert abs(obs["velocity"][0]) < 0.02
+
+
+def test_a_new_primitive_replaces_the_active_one(empty_room):
+    empty_room.reset(seed=0)
+    empty_room.step(Goto(x=5.0, y=4.0))
+    obs, _, _, _, info = empty_room.step(Turn(omega=1.0))
+    assert obs["primitive"] == Turn.index
+    assert {"kind": "goto", "status": "replaced"} in info["events"]
+
+
+def test_vacuum_switches_without_displacing_the_motion(empty_room):
+    empty_room.reset(seed=0)
+    empty_room.step(Goto(x=5.0, y=4.0))
+    obs, *_ = empty_room.step(Vacuum(on=True))
+    assert obs["vacuum"] == 1 and obs["primitive"] == Goto.index
+    assert obs["status"] == PrimitiveStatus.RUNNING
