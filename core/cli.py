@@ -11,6 +11,21 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the command imports its heavy dependencies only when it runs
+    import numpy as np
+
+    from cye.envs.cye_env import CyeEnv
+
+
+def _frame(env: CyeEnv) -> np.ndarray:
+    """A GIF frame: the top camera beside the robot's map (cleaned floor, plan, trajectory)."""
+    import numpy as np
+
+    from cye.envs.map_render import render_map
+
+    return np.hstack([env.render_camera("top"), render_map(env, scale=2)])
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -25,7 +40,7 @@ def _demo(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    env = gym.make("cye/Vacuum-v0", render_mode="rgb_array", width=320, height=268).unwrapped
+    env = gym.make("cye/Vacuum-v0", render_mode="rgb_array", width=240, height=200).unwrapped
     env.reset(seed=args.seed)
     script = [
         Vacuum(on=True),
@@ -42,7 +57,7 @@ def _demo(args: argparse.Namespace) -> int:
             steps += 1
             while obs["status"] == PrimitiveStatus.RUNNING and steps < args.max_steps:
                 if steps % args.frame_every == 0:
-                    frames.append(env.render())
+                    frames.append(_frame(env))
                 obs, _, _, _, info = env.step(Continue())
                 steps += 1
             done = [e for e in info["events"] if e["kind"] == primitive.kind] or [
@@ -54,7 +69,7 @@ def _demo(args: argparse.Namespace) -> int:
                 + (f" ({error})" if error else "")
             )
             bar.update()
-    frames.append(env.render())
+    frames.append(_frame(env))
     map_path = save_map_png(env, out / "map.png")
     gif_path = out / "run.gif"
     if not args.no_video:

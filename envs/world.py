@@ -233,8 +233,10 @@ def build_world(
             intprm=[found, 0, 1],
         )
 
-    cam_h = max(w, h) * 1.05
-    wb.add_camera(name="top", pos=[w / 2, h / 2, cam_h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=70)
+    # frame the whole room (plus a margin) in a 6:5 image at a 60-degree vertical field of view
+    half_view = max(h / 2, w / 2 / 1.2) + 0.25
+    cam_h = half_view / math.tan(math.radians(30))
+    wb.add_camera(name="top", pos=[w / 2, h / 2, cam_h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=60)
     cye = spec.body("cye")
     cye.add_camera(
         name="chase",
