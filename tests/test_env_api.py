@@ -166,3 +166,27 @@ def test_discrete_menu_has_goto_and_area_coverage_per_grid_cell():
     assert len(gotos) == len(areas) == 30
     with pytest.raises(ValueError, match="outside Discrete"):
         env.step(len(env.primitives))
+
+
+def test_goto_task_rewards_progress_and_terminates_at_the_goal():
+    env = gym.make("cye/Goto-v0").unwrapped
+    obs, info = env.reset(seed=4)
+    goal = obs["goal"]
+    start = info["true_pose"][:2]
+    assert np.hypot(*(goal - start)) >= 1.0
+    obs, total, terminated, _, info = env.step(Goto(x=goal[0], y=goal[1]))
+    steps = 1
+    while not terminated and steps < 600:
+        obs, r, terminated, truncated, info = env.step(Continue())
+        total += r
+        steps += 1
+    assert terminated and info["goal_distance"] < 0.2
+    # rewards add up to the distance covered, less the time cost, plus the arrival bonus
+    covered = np.hypot(*(goal - start)) - info["goal_distance"]
+    assert total == pytest.approx(covered - 0.01 * steps + 1.0, abs=1e-9)
+
+
+def test_goto_task_rejects_a_goal_inside_furniture():
+    env = gym.make("cye/Goto-v0").unwrapped
+    with pytest.raises(ValueError, match="options\\['goal'\\]"):
+        env.reset(seed=0, options={"goal": (3.0, 4.5)})

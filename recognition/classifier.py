@@ -1,0 +1,429 @@
+"""`HMMClassifier`: isolated-sequence classification with one HMM per class, scikit-learn style.
+
+Each class gets a continuous-density HMM (`cye.recognition.hmm.HMM`) trained by Baum-Welch
+on that class's sequences; a sequence is assigned to the class whose model gives it the
+highest likelihood ``P(O | lambda_c)`` (Rabiner 1989 §VI, equal class priors). Scoring runs the
+forward pass of all class models at once over a padded batch.
+
+Defaults are chosen to work on data the classifier has never seen: a 5-state left-right model
+per class, initialised by uniform segmentation plus segmental k-means (mixtures by k-means),
+variance floors at 1 % of each channel's variance over all training data (HTK's HCompV ``-f``
+rule), float64 arithmetic (no float32 denormal slowdowns on CPU).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from cye.recognition.hmm import inference
+from cye.recognition.hmm.batch import check_sequences, iter_batches, mask_from_lengths
+from cye.recognition.hmm.emissions import COVARIANCE_TYPES, GaussianMixtureEmission
+from cye.recognition.hmm.io import hmm_config, hmm_from_state, load_tensors, save_tensors
+from cye.recognition.hmm.mllr import (
+    MLLR_KINDS,
+    MLLRTransform,
+    accumulate_mean_stats,
+    estimate_transform,
+    regression_classes,
+    transform_means,
+)
+from cye.recognition.hmm.model import HMM, variance_floor
+from cye.recognition.hmm.runtime import flush_denormals, num_threads
+from cye.recognition.hmm.topology import make_topology
+
+__all__ = ["HMMClassifier"]
+
+_FORMAT = "cye.HMMClassifier"
+_DTYPES = {"float64": torch.float64, "float32": torch.float32}
+_PARAMS = ("n_states", "n_mix", "covariance_type", "topology", "max_jump", "n_iter", "tol",
+           "var_floor", "n_segmental", "dtype", "device", "n_threads", "random_state")
+Sequences = Sequence[np.ndarray | Tensor]
+
+
+class HMMClassifier:
+    """One HMM per class; ``fit(X, y)`` with X a list of (T_i, D) arrays.
+
+    Args:
+        n_states: hidden states per class model.
+        n_mix: Gaussians per state (1 = plain Gaussian emissions).
+        covariance_type: 'diag' or 'full'.
+        topology: 'left-right' (Bakis) or 'ergodic'.
+        max_jump: largest forward jump of a left-right model (1 = no skips).
+        n_iter: maximum Baum-Welch iterations per class model.
+        tol: convergence threshold on the mean log-likelihood per frame.
+        var_floor: variance floor as a fraction of each channel's variance over all the
+            training frames.
+        n_segmental: rounds of segmental k-means in the initialisation.
+        dtype: 'float64' (default) or 'float32' (flush-to-zero of denormals is switched on).
+        device: torch device for the models ('cpu' when None).
+        n_threads: torch intra-op threads while fitting/predicting (restored afterwards);
+            1 is fastest for these per-frame recursions (see `cye.recognition.hmm.runtime`),
+            None leaves torch's setting alone.
+        random_state: seed of the k-means initialisation (None: not reproducible).
+
+    Fitted attributes: ``classes_``, ``models_`` (one `HMM` per class), ``n_features_in_``,
+    ``var_floor_`` (the absolute per-channel floor), ``n_iter_`` (iterations per class),
+    ``mllr_`` (the `MLLRTransform` of the last `adapt`, or None).
+    """
+
+    def __init__(
+        self,
+        n_states: int = 5,
+        n_mix: int = 1,
+        covariance_type: str = "diag",
+        topology: str = "left-right",
+        *,
+        max_jump: int = 1,
+        n_iter: int = 20,
+        tol: float = 1e-4,
+        var_floor: float = 1e-2,
+        n_segmental: int = 10,
+        dtype: str = "float64",
+        device: str | None = None,
+        n_threads: int | None = 1,
+        random_state: int | None = 0,
+    ) -> None:
+        self.n_states = n_states
+        self.n_mix = n_mix
+        self.covariance_type = covariance_type
+        self.topology = topology
+        self.max_jump = max_jump
+        self.n_iter = n_iter
+        self.tol = tol
+        self.var_floor = var_floor
+        self.n_segmental = n_segmental
+        self.dtype = dtype
+        self.device = device
+        self.n_threads = n_threads
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- sklearn protocol
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """Constructor arguments (scikit-learn protocol)."""
+        return {k: getattr(self, k) for k in _PARAMS}
+
+    def set_params(self, **params: Any) -> HMMClassifier:
+        """Set constructor arguments (scikit-learn protocol); unknown names raise ValueError."""
+        for k, v in params.items():
+            if k not in _PARAMS:
+                raise ValueError(f"unknown parameter {k!r}; valid: {', '.join(_PARAMS)}")
+            setattr(self, k, v)
+        return self
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={getattr(self, k)!r}" for k in _PARAMS)
+        return f"HMMClassifier({args})"
+
+    def _check_params(self) -> tuple[torch.dtype, torch.device]:
+        def pos_int(name: str, lo: int) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+                raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+
+        pos_int("n_states", 1)
+        pos_int("n_mix", 1)
+        pos_int("max_jump", 1)
+        pos_int("n_iter", 0)
+        pos_int("n_segmental", 0)
+        if self.covariance_type not in COVARIANCE_TYPES:
+            raise ValueError(f"covariance_type must be one of {COVARIANCE_TYPES}, "
+                             f"got {self.covariance_type!r}")
+        make_topology(self.topology, int(self.n_states), int(self.max_jump))
+        if not (isinstance(self.tol, int | float) and self.tol >= 0):
+            raise ValueError(f"tol must be a number >= 0, got {self.tol!r}")
+        if not (isinstance(self.var_floor, int | float) and self.var_floor > 0):
+            raise ValueError(f"var_floor must be a number > 0, got {self.var_floor!r}")
+        if self.dtype not in _DTYPES:
+            raise ValueError(f"dtype must be one of {tuple(_DTYPES)}, got {self.dtype!r}")
+        if self.n_threads is not None and (
+                isinstance(self.n_threads, bool) or not isinstance(self.n_threads, int | np.integer)
+                or self.n_threads < 1):
+            raise ValueError(f"n_threads must be an integer >= 1 or None, got {self.n_threads!r}")
+        if self.dtype == "float32":
+            flush_denormals()
+        return _DTYPES[self.dtype], torch.device(self.device or "cpu")
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "models_"):
+            raise RuntimeError("this HMMClassifier is not fitted yet; call fit(X, y) first")
+
+    # ----------------------------------------------------------------- training
+    def fit(self, X: Sequences, y: Sequence[Any] | np.ndarray) -> HMMClassifier:
+        """Train one HMM per class on the sequences X (list of (T_i, D)) with labels y.
+
+        Raises ValueError (and leaves an already fitted classifier unchanged) on an empty X,
+        sequences that are not 2-D, have no frames, differ in feature dimension or contain
+        NaN/inf, a y whose length differs from X's, or a bad constructor argument.
+        """
+        dtype, device = self._check_params()
+        seqs = check_sequences(X, name="X")
+        labels = np.asarray(y)
+        if labels.ndim != 1:
+            raise ValueError(f"y must be 1-D (one label per sequence), got shape {labels.shape}")
+        if len(labels) != len(seqs):
+            raise ValueError(f"X has {len(seqs)} sequences but y has {len(labels)} labels")
+        classes, y_idx = np.unique(labels, return_inverse=True)
+        tseqs = [torch.as_tensor(s).to(device=device, dtype=dtype) for s in seqs]
+        floor = variance_floor(torch.cat(tseqs), float(self.var_floor))
+        models, n_iters = [], []
+        with num_threads(self.n_threads):
+            for c in range(len(classes)):
+                members = [tseqs[i] for i in np.flatnonzero(y_idx == c)]
+                gen = torch.Generator()
+                if self.random_state is None:
+                    gen.seed()
+                else:
+                    gen.manual_seed(int(self.random_state) + c)
+                model = self._new_model(int(seqs[0].shape[1]), dtype, device)
+                model.init_from_data(members, var_floor=floor, generator=gen,
+                                     n_segmental=int(self.n_segmental))
+                model.fit(members, n_iter=int(self.n_iter), tol=float(self.tol),
+                          var_floor=floor, init=False)
+                models.append(model)
+                n_iters.append(model.n_iter_)
+        # commit only once everything succeeded
+        self.classes_ = classes
+        self.models_ = models
+        self.n_features_in_ = int(seqs[0].shape[1])
+        self.var_floor_ = floor
+        self.n_iter_ = n_iters
+        self._si_means = None
+        self.mllr_ = None
+        return self
+
+    def _new_model(self, n_features: int, dtype: torch.dtype, device: torch.device) -> HMM:
+        em = GaussianMixtureEmission(int(self.n_states), n_features, int(self.n_mix),
+                                     self.covariance_type, dtype=dtype, device=device)
+        return HMM(em, self.topology, max_jump=int(self.max_jump))
+
+    # ----------------------------------------------------------------- prediction
+    def _sequences(self, X: Sequences) -> list[np.ndarray | Tensor]:
+        self._check_fitted()
+        return check_sequences(X, n_features=self.n_features_in_, name="X")
+
+    @torch.no_grad()
+    def _log_likelihoods(
+        self, seqs: list[np.ndarray | Tensor], models: list[HMM] | None = None
+    ) -> Tensor:
+        models = self.models_ if models is None else models
+        m0 = models[0]
+        out = torch.empty(len(seqs), len(models), dtype=m0.dtype)
+        log_pi = torch.stack([m.log_startprob for m in models]).unsqueeze(1)
+        log_A = torch.stack([m.log_transmat for m in models]).unsqueeze(1)
+        budget = max(1024, (1 << 21) // (len(models) * m0.n_states))
+        with num_threads(self.n_threads):
+            for idx, Xb, Lb in iter_batches(seqs, max_frames=budget, dtype=m0.dtype,
+                                            device=m0.device):
+                valid = mask_from_lengths(Lb, Xb.shape[1])
+                Xf = Xb[valid]
+                log_b = Xb.new_zeros(len(models), Xb.shape[0], Xb.shape[1], m0.n_states)
+                for c, m in enumerate(models):
+                    log_b[c][valid] = m.emission.log_prob(Xf)
+                alpha = inference.forward(log_b, log_pi, log_A, Lb)
+                out[idx] = inference.log_likelihood(alpha).T.to("cpu")
+        return out
+
+    def log_likelihoods(self, X: Sequences) -> np.ndarray:
+        """``log P(O_i | lambda_c)``, shape (n_sequences, n_classes), columns as ``classes_``."""
+        return self._log_likelihoods(self._sequences(X)).numpy()
+
+    def predict_proba(self, X: Sequences) -> np.ndarray:
+        """Class posteriors (n_sequences, n_classes) under equal class priors."""
+        ll = self._log_likelihoods(self._sequences(X))
+        return torch.softmax(ll, dim=1).numpy()
+
+    def predict(self, X: Sequences) -> np.ndarray:
+        """The most likely class of each sequence."""
+        ll = self._log_likelihoods(self._sequences(X))
+        return self.classes_[ll.argmax(1).numpy()]
+
+    def score(self, X: Sequences, y: Sequence[Any] | np.ndarray) -> float:
+        """Accuracy of `predict` on (X, y)."""
+        labels = np.asarray(y)
+        seqs = self._sequences(X)
+        if labels.ndim != 1 or len(labels) != len(seqs):
+            raise ValueError(f"X has {len(seqs)} sequences but y has {labels.size} labels")
+        ll = self._log_likelihoods(seqs)
+        return float(np.mean(self.classes_[ll.argmax(1).numpy()] == labels))
+
+    # ----------------------------------------------------------------- MLLR adaptation
+    def adapt(
+        self,
+        X: Sequences,
+        y: Sequence[Any] | np.ndarray | None = None,
+        *,
+        kind: str = "full",
+        n_regression_classes: int = 1,
+        n_iter: int = 3,
+        ridge: float = 1e-2,
+        min_occupancy: float | None = None,
+    ) -> HMMClassifier:
+        """MLLR-adapt the Gaussian means of all class models to a new user.
+
+        Args:
+            X: adaptation sequences (list of (T_i, D)).
+            y: their labels (supervised); None uses the classifier's own predictions,
+                re-predicted after each iteration (unsupervised; its first iteration, on the
+                unadapted transcript, estimates only a global 'diag' transform when
+                ``kind='full'``: coarse to fine, as a wrong transcript misleads a full W).
+            kind: 'full' (W of shape (D, D+1)), 'diag' (gain + offset per channel), 'bias'.
+            n_regression_classes: Gaussians are clustered by their means into this many
+                classes, each with its own transform where it has at least ``min_occupancy``
+                frames of data (default: twice the parameters of one row of W), else the
+                global one.
+            n_iter: EM iterations (posteriors re-computed under the adapted means).
+            ridge: shrinkage towards the identity transform, relative to the statistics.
+
+        The transform always maps the speaker-independent means (kept from `fit`), so a second
+        call adapts afresh from the new data; `reset_adaptation` restores the SI models.
+        Sets ``mllr_`` (an `MLLRTransform`). Bad input raises ValueError and changes nothing.
+        """
+        self._check_fitted()
+        seqs = self._sequences(X)
+        if kind not in MLLR_KINDS:
+            raise ValueError(f"kind must be one of {MLLR_KINDS}, got {kind!r}")
+        for name, v in (("n_regression_classes", n_regression_classes), ("n_iter", n_iter)):
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not (isinstance(ridge, int | float) and ridge >= 0):
+            raise ValueError(f"ridge must be a number >= 0, got {ridge!r}")
+        target = None
+        if y is not None:
+            labels = np.asarray(y)
+            if labels.ndim != 1 or len(labels) != len(seqs):
+                raise ValueError(f"X has {len(seqs)} sequences but y has {labels.size} labels")
+            pos = {c: i for i, c in enumerate(self.classes_.tolist())}
+            unknown = sorted({str(v) for v in labels.tolist() if v not in pos})
+            if unknown:
+                raise ValueError(f"y has labels the classifier was not trained on: {unknown}")
+            target = np.array([pos[v] for v in labels.tolist()])
+        m0 = self.models_[0]
+        D = self.n_features_in_
+        if min_occupancy is None:
+            min_occupancy = 2.0 * {"full": D + 1, "diag": 2, "bias": 1}[kind]
+        tseqs = [torch.as_tensor(s).to(device=m0.device, dtype=m0.dtype) for s in seqs]
+        si = self._si_means or [m.emission.means.clone() for m in self.models_]
+        var = torch.cat([m.emission.diag_covars().reshape(-1, D) for m in self.models_])
+        gen = torch.Generator().manual_seed(0 if self.random_state is None
+                                            else int(self.random_state))
+        reg = regression_classes(si, int(n_regression_classes), generator=gen)
+        reg_flat = torch.cat([r.reshape(-1) for r in reg])
+        si_flat = torch.cat([m.reshape(-1, D) for m in si])
+        R = int(reg_flat.max()) + 1
+        work = copy.deepcopy(self.models_)
+        for model, mu in zip(work, si, strict=True):
+            model.emission.means.copy_(mu)
+        with num_threads(self.n_threads):
+            for it in range(int(n_iter)):
+                if target is None:
+                    assign = self._log_likelihoods(seqs, work).argmax(1).numpy()
+                else:
+                    assign = target
+                # unsupervised: the first pass, on the unadapted transcript, estimates the
+                # coarser per-channel (diag) global transform only (coarse to fine)
+                coarse = target is None and it == 0 and n_iter > 1 and kind == "full"
+                it_kind = "diag" if coarse else kind
+                it_R = 1 if coarse else R
+                occ, s1 = [], []
+                for c, model in enumerate(work):
+                    o, f = accumulate_mean_stats(
+                        model, [tseqs[i] for i in np.flatnonzero(assign == c)])
+                    occ.append(o.reshape(-1))
+                    s1.append(f.reshape(-1, D))
+                occ_f, s1_f = torch.cat(occ), torch.cat(s1)
+                W_glob = estimate_transform(si_flat, var, occ_f, s1_f, kind=it_kind,
+                                            ridge=ridge)
+                Ws = []
+                for r in range(R):
+                    sel = reg_flat == r
+                    if it_R == 1 or float(occ_f[sel].sum()) < min_occupancy:
+                        Ws.append(W_glob)
+                    else:
+                        Ws.append(estimate_transform(si_flat[sel], var[sel], occ_f[sel],
+                                                     s1_f[sel], kind=kind, ridge=ridge))
+                W = torch.stack(Ws)
+                for c, model in enumerate(work):
+                    model.emission.means.copy_(transform_means(si[c], W, reg[c]))
+        self.models_ = work
+        self._si_means = si
+        self.mllr_ = MLLRTransform(W, reg)
+        return self
+
+    def reset_adaptation(self) -> HMMClassifier:
+        """Undo `adapt`: restore the speaker-independent means."""
+        self._check_fitted()
+        if self._si_means is not None:
+            for m, mu in zip(self.models_, self._si_means, strict=True):
+                m.emission.means.copy_(mu)
+        self._si_means = None
+        self.mllr_ = None
+        return self
+
+    # ----------------------------------------------------------------- persistence
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the fitted classifier to one safetensors file (JSON config in its header;
+        no pickle). Labels must be str, int, float or bool."""
+        self._check_fitted()
+        labels = []
+        for c in self.classes_.tolist():
+            if not isinstance(c, str | int | float | bool) or (
+                    isinstance(c, float) and not math.isfinite(c)):
+                raise ValueError(f"class label {c!r} cannot be stored as JSON")
+            labels.append(c)
+        tensors: dict[str, Tensor] = {"var_floor": self.var_floor_}
+        for i, m in enumerate(self.models_):
+            for k, v in m.state_dict().items():
+                tensors[f"models.{i}.{k}"] = v
+        if self._si_means is not None:
+            for i, v in enumerate(self._si_means):
+                tensors[f"si_means.{i}"] = v
+        if self.mllr_ is not None:
+            tensors["mllr.W"] = self.mllr_.W
+            for i, v in enumerate(self.mllr_.classes):
+                tensors[f"mllr.classes.{i}"] = v
+        config = {
+            "format": _FORMAT,
+            "params": self.get_params(),
+            "classes": labels,
+            "n_features": self.n_features_in_,
+            "n_iter": list(self.n_iter_),
+            "models": [hmm_config(m) for m in self.models_],
+        }
+        save_tensors(path, tensors, config)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, *, device: str | None = None) -> HMMClassifier:
+        """Read a classifier written by `save` (onto ``device``, default: as saved)."""
+        tensors, config = load_tensors(path, expect_format=_FORMAT)
+        params = dict(config["params"])
+        if device is not None:
+            params["device"] = device
+        clf = cls(**params)
+        dev = torch.device(clf.device or "cpu")
+        models = []
+        for i, mcfg in enumerate(config["models"]):
+            prefix = f"models.{i}."
+            state = {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
+            models.append(hmm_from_state(mcfg, state, dev))
+        clf.classes_ = np.asarray(config["classes"])
+        clf.models_ = models
+        clf.n_features_in_ = int(config["n_features"])
+        clf.var_floor_ = tensors["var_floor"].to(dev)
+        clf.n_iter_ = list(config.get("n_iter", []))
+        si = [tensors[f"si_means.{i}"].to(dev) for i in range(len(models))
+              if f"si_means.{i}" in tensors]
+        clf._si_means = si if len(si) == len(models) else None
+        clf.mllr_ = None
+        if "mllr.W" in tensors:
+            clf.mllr_ = MLLRTransform(tensors["mllr.W"].to(dev),
+                                      [tensors[f"mllr.classes.{i}"].to(dev)
+                                       for i in range(len(models))])
+        return clf

@@ -1,0 +1,210 @@
+"""HMMClassifier: accuracy, probabilities, persistence without pickle, degenerate and bad input."""
+
+import json
+import pickle
+import struct
+
+import numpy as np
+import pytest
+import torch
+
+from cye.recognition import HMMClassifier
+from cye.recognition.hmm.io import load_hmm, save_hmm
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
+
+
+def gestures(n_per_class, *, seed, D=6, noise=0.35, gain=None, offset=None):
+    """Three time-warped trajectory classes in D channels, 30-90 frames each."""
+    rng = np.random.default_rng(seed)
+    X, y = [], []
+    for c, name in enumerate(["circle", "swipe", "zigzag"]):
+        for _ in range(n_per_class):
+            T = int(rng.integers(30, 90))
+            u = np.linspace(0.0, 1.0, T)
+            w = u + 0.12 * np.sin(np.pi * u) * rng.uniform(-1, 1)  # speed changes
+            if c == 0:
+                base = [np.sin(2 * np.pi * w), np.cos(2 * np.pi * w), w]
+            elif c == 1:
+                base = [np.cos(2 * np.pi * w), np.sin(2 * np.pi * w), 1 - w]
+            else:
+                base = [np.sin(4 * np.pi * w), w, np.cos(np.pi * w)]
+            base = np.stack(base + [0.5 * b for b in base], 1)[:, :D]
+            x = base * rng.uniform(0.8, 1.2) + noise * rng.normal(size=(T, D))
+            if gain is not None:
+                x = x * gain + offset
+            X.append(x)
+            y.append(name)
+    return X, np.array(y)
+
+
+@pytest.fixture(scope="module")
+def data():
+    return gestures(12, seed=0), gestures(20, seed=1, noise=0.45)
+
+
+@pytest.fixture(scope="module")
+def fitted(data):
+    (X, y), _ = data
+    return HMMClassifier().fit(X, y)
+
+
+def test_default_classifier_is_accurate_on_unseen_data(fitted, data):
+    _, (Xt, yt) = data
+    assert fitted.score(Xt, yt) >= 0.95
+    assert list(fitted.classes_) == ["circle", "swipe", "zigzag"]
+    assert fitted.n_features_in_ == 6 and len(fitted.models_) == 3
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"n_mix": 2},
+        {"covariance_type": "full"},
+        {"topology": "ergodic", "n_states": 4},
+        {"topology": "left-right", "max_jump": 2, "n_mix": 2, "covariance_type": "full"},
+        {"dtype": "float32"},
+    ],
+)
+def test_other_configurations_are_accurate(params, data):
+    (X, y), (Xt, yt) = data
+    clf = HMMClassifier(n_iter=10, **params).fit(X, y)
+    assert clf.score(Xt, yt) >= 0.9
+
+
+def test_predict_proba_and_log_likelihoods(fitted, data):
+    _, (Xt, _) = data
+    P = fitted.predict_proba(Xt)
+    assert P.shape == (len(Xt), 3)
+    np.testing.assert_allclose(P.sum(1), 1.0)
+    np.testing.assert_array_equal(fitted.classes_[P.argmax(1)], fitted.predict(Xt))
+    ll = fitted.log_likelihoods(Xt[:5])
+    for c, model in enumerate(fitted.models_):
+        np.testing.assert_allclose(ll[:, c], model.log_likelihood(Xt[:5]).numpy(), rtol=1e-12)
+
+
+def _state(clf):
+    return [{k: v.clone() for k, v in m.state_dict().items()} for m in clf.models_]
+
+
+def test_save_load_round_trip_without_pickle(fitted, data, tmp_path, monkeypatch):
+    _, (Xt, _) = data
+    path = tmp_path / "gestures.safetensors"
+    fitted.save(path)
+    raw = path.read_bytes()
+    assert not raw.startswith(b"PK") and not raw.startswith(b"\x80")  # not zip/torch, not pickle
+    (n,) = struct.unpack("<Q", raw[:8])
+    header = json.loads(raw[8 : 8 + n])
+    config = json.loads(header["__metadata__"]["cye"])
+    assert config["format"] == "cye.HMMClassifier" and config["classes"] == list(fitted.classes_)
+
+    def forbidden(*a, **k):
+        raise AssertionError("pickle used while loading")
+
+    monkeypatch.setattr(pickle, "load", forbidden)
+    monkeypatch.setattr(pickle, "loads", forbidden)
+    monkeypatch.setattr(torch, "load", forbidden)
+    loaded = HMMClassifier.load(path)
+    np.testing.assert_array_equal(loaded.predict(Xt), fitted.predict(Xt))
+    np.testing.assert_array_equal(loaded.log_likelihoods(Xt), fitted.log_likelihoods(Xt))
+    assert loaded.get_params() == fitted.get_params()
+
+
+def test_integer_labels_round_trip(data, tmp_path):
+    (X, y), (Xt, _) = data
+    labels = np.unique(y, return_inverse=True)[1] * 10
+    clf = HMMClassifier(n_iter=3).fit(X, labels)
+    clf.save(tmp_path / "m.safetensors")
+    loaded = HMMClassifier.load(tmp_path / "m.safetensors")
+    assert loaded.classes_.dtype.kind == "i"
+    np.testing.assert_array_equal(loaded.predict(Xt), clf.predict(Xt))
+
+
+def test_single_hmm_round_trip(fitted, data, tmp_path):
+    _, (Xt, _) = data
+    save_hmm(fitted.models_[1], tmp_path / "one.safetensors")
+    m = load_hmm(tmp_path / "one.safetensors")
+    torch.testing.assert_close(m.log_likelihood(Xt), fitted.models_[1].log_likelihood(Xt),
+                               rtol=0, atol=0)
+    with pytest.raises(ValueError, match="expected"):
+        HMMClassifier.load(tmp_path / "one.safetensors")
+    (tmp_path / "junk.safetensors").write_bytes(b"not a model")
+    with pytest.raises(ValueError):
+        HMMClassifier.load(tmp_path / "junk.safetensors")
+
+
+def test_degenerate_training_data_is_regularised():
+    rng = np.random.default_rng(3)
+    X = [
+        rng.normal(size=(3, 4)),  # one sequence of a class, shorter than n_states
+        np.column_stack([np.full(20, 2.0), rng.normal(size=(20, 3)) + 3]),  # constant channel
+        np.ones((1, 4)) * -2,  # a single frame
+    ]
+    y = ["a", "b", "c"]
+    for params in ({}, {"covariance_type": "full", "n_mix": 2}, {"topology": "ergodic"}):
+        clf = HMMClassifier(n_states=5, **params).fit(X, y)
+        ll = clf.log_likelihoods(X + [rng.normal(size=(7, 4)) * 10])
+        assert np.isfinite(ll).all()
+        assert list(clf.predict(X)) == y
+        assert np.isfinite(clf.predict_proba(X)).all()
+
+
+BAD_INPUTS = [
+    (lambda X, y: ([], []), "empty"),
+    (lambda X, y: ([*X[:2], X[2][:, :4]], y[:3]), r"X\[2\] has 4 features, expected 6"),
+    (lambda X, y: (X[:3], y[:2]), "3 sequences but y has 2 labels"),
+    (lambda X, y: ([X[0], np.where(np.arange(6) == 2, np.nan, X[1])], y[:2]), r"X\[1\].*NaN"),
+    (lambda X, y: ([X[0], X[1][:0]], y[:2]), r"X\[1\] has no frames"),
+    (lambda X, y: ([X[0], X[1][:, 0]], y[:2]), r"X\[1\].*2-D"),
+]
+
+
+@pytest.mark.parametrize(("make", "message"), BAD_INPUTS)
+def test_bad_input_raises_and_leaves_model_unchanged(make, message, data):
+    (X, y), (Xt, _) = data
+    clf = HMMClassifier(n_iter=3).fit(X, y)
+    before, pred = _state(clf), clf.predict(Xt)
+    Xb, yb = make(X, y)
+    with pytest.raises(ValueError, match=message):
+        clf.fit(Xb, yb)
+    if len(Xb) and len(Xb) == len(yb):
+        with pytest.raises(ValueError, match=message):
+            clf.predict(Xb)
+        with pytest.raises(ValueError, match=message):
+            clf.adapt(Xb, yb)
+    for a, b in zip(before, _state(clf), strict=True):
+        for k in a:
+            assert torch.equal(a[k], b[k])
+    np.testing.assert_array_equal(clf.predict(Xt), pred)
+
+
+def test_wrong_dimension_at_predict_names_the_expected_one(fitted):
+    with pytest.raises(ValueError, match="expected 6"):
+        fitted.predict([np.zeros((10, 5))])
+    with pytest.raises(ValueError, match="list of"):
+        fitted.predict(np.zeros((10, 6)))
+
+
+def test_parameters_and_unfitted_use():
+    clf = HMMClassifier(n_states=3, topology="ergodic")
+    assert clf.get_params()["n_states"] == 3
+    assert clf.set_params(n_mix=2).n_mix == 2
+    with pytest.raises(ValueError, match="unknown parameter"):
+        clf.set_params(bogus=1)
+    with pytest.raises(RuntimeError, match="not fitted"):
+        clf.predict([np.zeros((3, 2))])
+    X = [np.random.default_rng(0).normal(size=(10, 2))] * 2
+    for bad, msg in (({"covariance_type": "spherical"}, "covariance_type"),
+                     ({"n_states": 0}, "n_states"), ({"topology": "ring"}, "topology"),
+                     ({"dtype": "float16"}, "dtype"), ({"n_threads": 0}, "n_threads")):
+        with pytest.raises(ValueError, match=msg):
+            HMMClassifier(**bad).fit(X, [0, 1])
+    sklearn_base = pytest.importorskip("sklearn.base")
+    twin = sklearn_base.clone(HMMClassifier(n_mix=3))
+    assert twin.get_params() == HMMClassifier(n_mix=3).get_params()
