@@ -59,21 +59,30 @@ def main() -> None:
         if raw_data.qpos[0] > 5.0:
             raw_data.qpos[:] = d.qpos
 
-    n, t = timed(raw_chunk, args.seconds)
-    raw_sps = n * per_step / t
-    n, t = timed(raw_loop, args.seconds)
-    raw_loop_sps = n * per_step / t
-
     def env_move() -> None:
         obs, *_ = env.step(Continue())
         if obs["pose"][0] > 5.0 or obs["status"] != 1:
             env.reset(seed=0, options={"start": (1.0, 2.5, 0.0)})
-            env.step(Move(v=0.26, duration=10.0))
+            env.step(Move(v=0.26, duration=60.0))
 
-    env.step(Move(v=0.26, duration=10.0))
-    n, t = timed(env_move, args.seconds)
-    env_sps = n * per_step / t
-    native_steps = n / t
+    env.step(Move(v=0.26, duration=60.0))
+    # interleave short rounds of raw physics and env, so that load from other processes hits
+    # both alike; the ratio is taken per round and its median reported
+    rounds = max(3, int(args.seconds / 0.3))
+    chunk, loop, envs, ratios = [], [], [], []
+    for _ in range(rounds):
+        n, t = timed(raw_chunk, 0.1)
+        chunk.append(n * per_step / t)
+        n, t = timed(raw_loop, 0.1)
+        loop.append(n * per_step / t)
+        n, t = timed(env_move, 0.1)
+        envs.append(n * per_step / t)
+        ratios.append(chunk[-1] / envs[-1])
+    raw_sps = statistics.median(chunk)
+    raw_loop_sps = statistics.median(loop)
+    env_sps = statistics.median(envs)
+    ratio = statistics.median(ratios)
+    native_steps = env_sps / per_step
 
     rows = [("native (Move active)", native_steps)]
     for name, wrapper, action in (
@@ -120,7 +129,7 @@ def main() -> None:
     print(f"raw mj_step, nstep chunks     : {raw_sps:12,.0f} physics steps/s")
     print(f"raw mj_step, python loop      : {raw_loop_sps:12,.0f} physics steps/s")
     print(f"env physics (Move active)     : {env_sps:12,.0f} physics steps/s")
-    print(f"ratio env cost / raw (chunks) : {raw_sps / env_sps:12.2f}x   (goal <= 1.5)")
+    print(f"ratio env cost / raw (chunks) : {ratio:12.2f}x   (goal <= 1.5; {rounds} rounds)")
     print(f"ratio env cost / raw (loop)   : {raw_loop_sps / env_sps:12.2f}x")
     for name, rate in rows:
         print(f"env.step/s {name:<27}: {rate:10,.0f}")

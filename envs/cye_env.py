@@ -72,8 +72,8 @@ class CyeEnv(gym.Env):
         width: int = 480,
         height: int = 400,
         camera: str = "top",
-        wheel_radius_error: float = 0.003,
-        wheel_base_error: float = 0.005,
+        wheel_radius_error: float = 0.0015,
+        wheel_base_error: float = 0.003,
         encoder_noise: float = 5e-5,
         start_noise: float = 0.03,
         include_coverage_map: bool = False,
@@ -315,6 +315,13 @@ class CyeEnv(gym.Env):
         if ctrl.status is PrimitiveStatus.FAILED:
             events.append({"kind": p.kind, "status": "failed", "error": ctrl.error})
 
+    def _rezero_at_dock(self, events: list[dict[str, Any]]) -> None:
+        """Docked: the home base fixes the pose, as the real Cye re-zeroed its odometry there."""
+        x, y, th = self._true_pose()
+        sd, s = self.data.sensordata, self._sensor
+        self.odometry.reset(x, y, th, sd[s["left_encoder"]], sd[s["right_encoder"]])
+        events.append({"kind": "odometry", "status": "rezeroed at the dock"})
+
     def _sense(self, bumped: bool) -> Sense:
         o = self.odometry
         return Sense(o.x, o.y, o.theta, o.v, o.omega, self.time, bumped)
@@ -341,6 +348,8 @@ class CyeEnv(gym.Env):
                 if ctrl.status is not PrimitiveStatus.RUNNING:
                     self._status = ctrl.status
                     self._error = ctrl.error
+                    if ctrl.name == "gohome" and ctrl.status is PrimitiveStatus.SUCCEEDED:
+                        self._rezero_at_dock(events)
                     events.append(
                         {
                             "kind": ctrl.name,

@@ -20,6 +20,7 @@ class Navigator:
         self.inflation = inflation
         self.bump_radius = bump_radius
         self.planner = GridPlanner(known, inflation=inflation)
+        self._known_clearance = known.clearance()
         self.bumps: list[tuple[float, float]] = []
 
     @property
@@ -43,11 +44,28 @@ class Navigator:
         return self.planner.plan(start, goal)
 
     def check_goal(self, x: float, y: float) -> str | None:
-        """Why (x, y) cannot be a goal on the current map (inside or too near an obstacle)."""
+        """Why (x, y) cannot be a goal (inside or too near an obstacle), or None.
+
+        A goal blocked only by obstacles the robot bumped into (not by known furniture) is
+        taken as the user's word that the way is clear now: those bumps are forgotten. The
+        odometry drifts, so a bump may well have been marked where nothing stands.
+        """
         try:
             self.planner.check_goal((x, y))
+            return None
         except PlanningError as err:
-            return str(err)
+            reason = str(err)
+        row, col = self.known.world_to_cell(x, y)
+        if not self.known.in_bounds(row, col) or self._known_clearance[row, col] <= (
+            self.planner.hard_radius
+        ):
+            return reason
+        reach = self.bump_radius + self.planner.hard_radius + self.known.resolution
+        kept = [b for b in self.bumps if (b[0] - x) ** 2 + (b[1] - y) ** 2 > reach**2]
+        self.bumps = []
+        self.planner.replace_grid(self.known)
+        for bx, by in kept:
+            self.add_bump(bx, by)
         return None
 
 

@@ -133,3 +133,24 @@ def test_vacuum_switches_without_displacing_the_motion(empty_room):
     obs, *_ = empty_room.step(Vacuum(on=True))
     assert obs["vacuum"] == 1 and obs["primitive"] == Goto.index
     assert obs["status"] == PrimitiveStatus.RUNNING
+
+
+def test_docking_rezeroes_the_drifted_odometry(living_room):
+    living_room.reset(seed=2, options={"start": (4.5, 3.2, 1.0)})
+    for goal in [(5.0, 1.0), (1.5, 2.5), (4.0, 3.3)]:
+        obs, info, _ = run_until_done(living_room, Goto(*goal))
+    drift = np.hypot(*(obs["pose"][:2] - info["true_pose"][:2]))
+    obs, info, _ = run_until_done(living_room, GoHome())
+    assert {"kind": "odometry", "status": "rezeroed at the dock"} in info["events"]
+    after = np.hypot(*(obs["pose"][:2] - info["true_pose"][:2]))
+    assert drift > 0.02  # there was something to correct
+    assert after < 0.005  # only the last few centimetres of braking since the fix
+
+
+def test_a_goal_blocked_only_by_a_stale_bump_forgets_it(living_room):
+    living_room.reset(seed=0)
+    living_room.nav.add_bump(2.0, 2.0)  # e.g. marked there by a drifted robot
+    living_room.nav.add_bump(5.0, 1.0)
+    obs, info, _ = run_until_done(living_room, Goto(x=2.0, y=2.0))
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
+    assert living_room.nav.bumps == [(5.0, 1.0)]  # the far one is kept
