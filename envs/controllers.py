@@ -240,6 +240,7 @@ class GotoController(Controller):
             self._fail(str(err))
             return
         self.path = path.waypoints
+        self.map_version = self.nav.version
         self.follower = PathFollower(path.waypoints, self.limits)
 
     def tick(self, s: Sense, dt: float) -> tuple[float, float]:
@@ -254,6 +255,12 @@ class GotoController(Controller):
             self.follower = None
         if s.t < self.backoff_until:
             return -0.15, 0.0
+        if self.follower is not None and self.nav.version != self.map_version:
+            # the map changed (an obstacle was felt): keep the path only if it is still free
+            self.map_version = self.nav.version
+            rest = np.vstack([[s.x, s.y], self.follower.waypoints[self.follower.index :]])
+            if not self.nav.is_path_free(rest[1:] if len(rest) > 2 else rest):
+                self.follower = None
         if self.follower is None:
             self._replan(s)
             if self.follower is None:

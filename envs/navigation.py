@@ -22,6 +22,7 @@ class Navigator:
         self.planner = GridPlanner(known, inflation=inflation)
         self._known_clearance = known.clearance()
         self.bumps: list[tuple[float, float]] = []
+        self.version = 0  # bumped whenever the map changes, so followers can re-check paths
 
     @property
     def grid(self) -> OccupancyGrid:
@@ -32,12 +33,18 @@ class Navigator:
         """Forget learned obstacles."""
         if self.bumps:
             self.planner.replace_grid(self.known)
+            self.version += 1
         self.bumps = []
 
     def add_bump(self, x: float, y: float) -> None:
         """Mark an obstacle felt at (x, y) and rebuild the planner's cost map."""
         self.bumps.append((x, y))
         self.planner.add_obstacle_disc(x, y, self.bump_radius)
+        self.version += 1
+
+    def is_path_free(self, waypoints: object) -> bool:
+        """Whether a path (an (N, 2) waypoint array) is still free on the current map."""
+        return self.planner.is_path_free(waypoints)  # type: ignore[arg-type]
 
     def plan(self, start: tuple[float, float], goal: tuple[float, float]) -> Path:
         """Plan on the current map; raises PlanningError when the goal cannot be reached."""
@@ -64,6 +71,7 @@ class Navigator:
         kept = [b for b in self.bumps if (b[0] - x) ** 2 + (b[1] - y) ** 2 > reach**2]
         self.bumps = []
         self.planner.replace_grid(self.known)
+        self.version += 1
         for bx, by in kept:
             self.add_bump(bx, by)
         return None

@@ -6,7 +6,17 @@ import numpy as np
 import pytest
 from conftest import run_until_done
 
-from cye.types import AreaCoverage, GoHome, Goto, Move, PrimitiveStatus, Stop, Turn, Vacuum
+from cye.types import (
+    AreaCoverage,
+    Continue,
+    GoHome,
+    Goto,
+    Move,
+    PrimitiveStatus,
+    Stop,
+    Turn,
+    Vacuum,
+)
 
 
 def _distance(info, x, y):
@@ -154,3 +164,16 @@ def test_a_goal_blocked_only_by_a_stale_bump_forgets_it(living_room):
     obs, info, _ = run_until_done(living_room, Goto(x=2.0, y=2.0))
     assert obs["status"] == PrimitiveStatus.SUCCEEDED, info["primitive"]
     assert living_room.nav.bumps == [(5.0, 1.0)]  # the far one is kept
+
+
+def test_goto_replans_when_its_path_becomes_blocked(empty_room):
+    empty_room.reset(seed=0, options={"start": (1.0, 2.5, 0.0)})
+    obs, *_, info = empty_room.step(Goto(x=5.0, y=2.5))
+    straight = info["planned_path"]
+    assert len(straight) == 2  # open floor: a straight line
+    empty_room.nav.add_bump(3.0, 2.5)  # something now stands on it
+    obs, *_, info = empty_room.step(Continue())
+    detour = info["planned_path"]
+    assert len(detour) > 2 and empty_room.nav.is_path_free(detour[1:])
+    obs, info, _ = run_until_done(empty_room, Continue())
+    assert obs["status"] == PrimitiveStatus.SUCCEEDED
