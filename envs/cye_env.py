@@ -59,7 +59,31 @@ _OPTION_KEYS = {"room", "obstacles", "random_obstacles", "start"}
 
 
 class CyeEnv(gym.Env):
-    """The Cye vacuum robot in a furnished room; actions are primitives (see module doc)."""
+    """The Cye vacuum robot in a furnished room; actions are primitives (see module doc).
+
+    Args:
+        room: a bundled room name ("living_room", "empty_room") or a room JSON path.
+        decision_period: seconds of sim time per `step` (0.2 s = the paper's 5 Hz).
+        control_rate: Hz at which the primitive's controller, odometry and bumper run.
+        render_mode: None or "rgb_array".
+        width, height: rendered frame size in pixels.
+        camera: what `render` shows: "top" (top-down), "chase" (follows the robot) or
+            "map" (the robot's 2-D map picture, `cye.envs.map_render`).
+        wheel_radius_error, wheel_base_error: relative std devs of the odometry's per-episode
+            calibration errors (drawn from `np_random` at reset); 0 for a perfect robot.
+        encoder_noise: std dev (m) of per-update wheel travel noise.
+        start_noise: std dev (m; half of it in rad) of the start pose around the dock.
+        include_coverage_map: add "coverage" (cleaned fraction per cell) to the observation.
+        coverage_cell: cell size (m) of that map.
+        range_sensors, n_range_beams: add MuJoCo rangefinders fanned over the front half-plane
+            and a "range" observation (an extension: the real Cye had none).
+        vacuum_width: width (m) of the floor the nozzle cleans.
+        lane_width: AreaCoverage lane spacing (m; the Cye's 0.165 m).
+        inflation: obstacle inflation (m) for planning (the robot's half-width plus margin).
+        cruise_speed: Goto speed (m/s, at most the Cye's top speed 0.91).
+        max_unknown_obstacles: slots for obstacles that are not on the robot's map.
+        trajectory_length: how many poses of the true and odometry trajectories to keep.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 

@@ -190,3 +190,22 @@ def test_goto_task_rejects_a_goal_inside_furniture():
     env = gym.make("cye/Goto-v0").unwrapped
     with pytest.raises(ValueError, match="options\\['goal'\\]"):
         env.reset(seed=0, options={"goal": (3.0, 4.5)})
+
+
+@pytest.mark.parametrize("wrapper", [DiscretePrimitives, BoxPrimitives])
+def test_sb3_ppo_trains_on_the_flat_wrappers(wrapper):
+    from stable_baselines3 import PPO
+
+    env = wrapper(gym.make("cye/Vacuum-v0"))
+    model = PPO("MultiInputPolicy", env, n_steps=32, batch_size=16, n_epochs=1, device="cpu")
+    model.learn(64)
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert env.action_space.contains(action.astype(env.action_space.dtype))
+
+
+def test_async_vector_env_steps_two_worlds():
+    envs = gym.make_vec("cye/Vacuum-v0", num_envs=2, vectorization_mode="async")
+    obs, _ = envs.reset(seed=[0, 1])
+    assert obs["pose"].shape == (2, 3) and not np.array_equal(obs["pose"][0], obs["pose"][1])
+    envs.close()
