@@ -231,6 +231,9 @@ class CyeEnv(gym.Env):
             room = W.Room.load(options["room"])  # raises before any state changes
         obstacles = self._parse_obstacles(options.get("obstacles", ()), room or self.world.room)
         start = self._parse_start(options.get("start"), room or self.world.room)
+        if start is not None:
+            known = self.known_map if room is None else W.known_occupancy(W.build_world(room))
+            self._check_start_is_free(start, known)
         n_random = options.get("random_obstacles", 0)
         if (
             not isinstance(n_random, int | np.integer)
@@ -460,24 +463,18 @@ class CyeEnv(gym.Env):
         return obs
 
     def coverage_map(self) -> np.ndarray:
-        """Cleaned fraction of each `coverage_cell`-sized square of the room (float32)."""
+        """Cleaned fraction of the free floor in each `coverage_cell`-sized square (float32)."""
         cov = self.coverage
         k = max(1, int(round(self.coverage_cell / cov.resolution)))
-        ny, nx = (
-            self.observation_space["coverage"].shape
-            if self.include_coverage_map
-            else (
-                int(math.ceil(cov.cleaned.shape[0] / k)),
-                int(math.ceil(cov.cleaned.shape[1] / k)),
-            )
-        )
-        padded = np.zeros((ny * k, nx * k), dtype=np.float32)
-        free = np.zeros_like(padded)
-        padded[: cov.cleaned.shape[0], : cov.cleaned.shape[1]] = cov.cleaned & cov.free
-        free[: cov.free.shape[0], : cov.free.shape[1]] = cov.free
-        cleaned = padded.reshape(ny, k, nx, k).sum(axis=(1, 3))
+        rows, cols = cov.cleaned.shape
+        ny, nx = -(-rows // k), -(-cols // k)  # ceil: a partial cell at the edge counts
+        cleaned = np.zeros((ny * k, nx * k), dtype=np.float32)
+        free = np.zeros_like(cleaned)
+        cleaned[:rows, :cols] = cov.cleaned & cov.free
+        free[:rows, :cols] = cov.free
+        cleaned = cleaned.reshape(ny, k, nx, k).sum(axis=(1, 3))
         total = free.reshape(ny, k, nx, k).sum(axis=(1, 3))
-        return np.where(total > 0, cleaned / np.maximum(total, 1), 0.0).astype(np.float32)
+        return np.divide(cleaned, total, out=np.zeros_like(cleaned), where=total > 0)
 
     def _info(self, cleaned: float, events: list[dict[str, Any]]) -> dict[str, Any]:
         tx, ty, tth = self._true_pose()
@@ -566,6 +563,15 @@ class CyeEnv(gym.Env):
         if not (0 < x < room.size[0] and 0 < y < room.size[1]):
             raise ValueError(f"options['start'] ({x}, {y}) is outside the room")
         return x, y, th
+
+    def _check_start_is_free(self, start: tuple[float, float, float], known: Any) -> None:
+        row, col = known.world_to_cell(start[0], start[1])
+        clearance = known.clearance()[row, col]
+        if clearance < W.HALF_WIDTH:
+            raise ValueError(
+                f"options['start'] ({start[0]:.2f}, {start[1]:.2f}) is {clearance:.2f} m from "
+                f"furniture or a wall; the robot needs {W.HALF_WIDTH:.2f} m"
+            )
 
     def _random_obstacles(
         self, n: int, start: tuple[float, float], given: list[tuple[float, float, float, float]]

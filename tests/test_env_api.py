@@ -102,6 +102,7 @@ def test_goto_into_furniture_fails_with_a_reason_in_info(living_room):
         ({"obstacles": [{"x": 9.0, "y": 1.0}]}, "outside the room"),
         ({"obstacles": [{"x": math.nan, "y": 1.0}]}, "finite"),
         ({"start": (1.0, 2.0)}, r"\(x, y, theta\)"),
+        ({"start": (3.0, 4.5, 0.0)}, "from furniture or a wall"),
         ({"random_obstacles": 9}, "obstacle slots"),
         ({"room": "ballroom"}, "unknown room"),
         ({"colour": "red"}, "unknown reset option"),
