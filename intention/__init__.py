@@ -1,8 +1,12 @@
 """Intention interpretation (Figure 1, second block): symbols -> prioritised tasks; program
-CDHMMs (§3.2): lambda_p per program, lambda_net with the shared garbage state, online token
-passing with dynamic garbage collection, model update, npz/JSON storage."""
+CDHMMs (§3.2): lambda_p per program (ON/OFF states per action, long ON spans in sub-states),
+lambda_net with the shared garbage state, online token passing with dynamic garbage collection
+(plus abandon arcs), model update, npz/JSON storage. Deviations from the paper and why:
+`cye.intention.program_model` (topology), `cye.intention.decoder` (abandon arcs, epsilon floor),
+`cye.intention.network` (optional garbage_loop)."""
 
 from cye.intention.decoder import (
+    DEFAULT_LOG_ABANDON,
     DEFAULT_LOG_FLOOR,
     IntentionDecoder,
     IntentionEstimate,
@@ -27,6 +31,7 @@ from cye.intention.network import Network
 from cye.intention.program_model import (
     OFF,
     ON,
+    STATE_FRAMES,
     Execution,
     ProgramModel,
     StateModel,
@@ -35,11 +40,13 @@ from cye.intention.program_model import (
 )
 
 __all__ = [
+    "DEFAULT_LOG_ABANDON",
     "DEFAULT_LOG_FLOOR",
     "OFF",
     "ON",
     "POS_FLOOR",
     "SIGMA_THETA_FLOOR",
+    "STATE_FRAMES",
     "Density",
     "Execution",
     "IntentionDecoder",

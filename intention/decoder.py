@@ -6,12 +6,34 @@ Per observation o_t (Fig. 4):
 1. For every emitting state k: log b_k(o_t) (Eq. 1) and the Mahalanobis distance r_k(o_t)
    (Eq. 12, over (x, y)); psi* = psi of the state with the smallest r (Eq. 11).
 2. Pass tokens: k -> k with a_kk b_k, (k - 1) -> k with a_{k-1,k} b_k; s00 -> s00 and s00 -> s_p0
-   with a = 1/(P+1) times psi*; the last state -> s_pe and s_pe -> s00 (a = 1) times psi*, so one
-   program may follow another. Each state keeps its best incoming token (max, Viterbi).
-3. Normalise so that the tokens sum to 1 (log-sum-exp), then floor each log token at `log_floor`
+   with a_{s00,*} (1/(P+1), Fig. 3) times psi*; the last state -> s_pe and s_pe -> s00 (a = 1)
+   times psi*, so one program may follow another. Each state keeps its best incoming token
+   (max, Viterbi).
+3. Abandon arcs (not in the paper; ``log_abandon``, default `DEFAULT_LOG_ABANDON` = -30, None
+   turns them off): every state k also passes its token to s00 with log a = log_abandon, i.e.
+   the user may leave a program at any point, not only at its end. Without them the only way
+   out of a program is through its end state, so after a program has been followed for a while
+   the all-garbage path is hundreds of nats behind and garbage wins back only after tens of
+   frames. With them the garbage token is never more than |log_abandon| (plus one frame's
+   evidence) behind the best one. On the simulator's §4.2 test 2 (bench/intention.py), frames
+   until garbage after leaving lambda_2: 36 with the paper's chain, 11 with our sub-states,
+   6 with sub-states and abandon arcs (e^-20: 5, e^-10: 4), at a cost of 99.1 -> 98.1 % frames
+   correct on the training executions (e^-20: 97.4 %, e^-10: 96.9 %). The arcs' weight
+   e^-30 ~ 1e-13 is left out of the other arcs' normalisation.
+4. Normalise so that the tokens sum to 1 (log-sum-exp), then floor each log token at `log_floor`
    (the paper's "underflow -> epsilon"): no token is ever -inf or NaN, and a state whose token
    has dropped to the floor can recover when observations fit it again.
-4. q_t = argmax (ties go to the lower index, so s00 wins a tie with any s_p0).
+5. q_t = argmax (ties go to the lower index, so s00 wins a tie with any s_p0).
+
+Why the floor stays at log(1e-300) (`DEFAULT_LOG_FLOOR`): a floored token is a token that any
+state holds for free, so a higher floor lets states deep inside a program win without their
+program having been followed from its start (it breaks the left-right chain); and a garbage
+token pinned at the floor gains nothing while a program still explains the frame better than
+psi* by more than log(P+1), so it does not make garbage win back much sooner either. On the
+§4.2 set (bench/intention.py, floor sweep, 11 random env trajectories) floors of 1e-50 / 1e-20 /
+1e-10 took the random trajectories from 93.1 % garbage to 92.7 / 82.4 / 66.0 % and left the
+win-back after lambda_2 at 5 frames (abandon arcs e^-20 on); without abandon arcs a 1e-20 floor
+does shorten it (11 -> 6 frames) but then only 79.8 % of random-trajectory frames are garbage.
 
 Tokens start as 1 in s00 and epsilon elsewhere. Bad observations (NaN/inf, |x| or |y| above
 `MAX_COORD`, theta outside (-pi, pi] unless `wrap_angles`) raise ValueError and leave the decoder
@@ -36,10 +58,18 @@ from cye.types import Pose, Primitive
 from .densities import MAX_COORD
 from .network import KIND_END, KIND_GARBAGE, KIND_OFF, KIND_ON, KIND_START, Network
 
-__all__ = ["DEFAULT_LOG_FLOOR", "IntentionDecoder", "IntentionEstimate", "Suggestion"]
+__all__ = [
+    "DEFAULT_LOG_ABANDON",
+    "DEFAULT_LOG_FLOOR",
+    "IntentionDecoder",
+    "IntentionEstimate",
+    "Suggestion",
+]
 
 #: Floor on normalised log tokens: log(1e-300), just above float64's underflow (Fig. 4's epsilon).
 DEFAULT_LOG_FLOOR = math.log(1e-300)
+#: log a of the abandon arcs k -> s00 (module doc, step 3).
+DEFAULT_LOG_ABANDON = -30.0
 
 _PHASE = {KIND_GARBAGE: "garbage", KIND_START: "start", KIND_ON: "on", KIND_OFF: "off",
           KIND_END: "end"}
@@ -102,14 +132,18 @@ class IntentionDecoder:
         network: Network,
         *,
         log_floor: float = DEFAULT_LOG_FLOOR,
+        log_abandon: float | None = DEFAULT_LOG_ABANDON,
         wrap_angles: bool = False,
     ) -> None:
         if not isinstance(network, Network):
             raise TypeError("network must be a cye.intention.Network")
         if not (math.isfinite(log_floor) and log_floor < -math.log(network.n_states)):
             raise ValueError("log_floor must be finite and below log(1/K)")
+        if log_abandon is not None and not (math.isfinite(log_abandon) and log_abandon < 0):
+            raise ValueError("log_abandon must be None or a finite log-probability < 0")
         self.network = network
         self.log_floor = float(log_floor)
+        self.log_abandon = None if log_abandon is None else float(log_abandon)
         self.wrap_angles = bool(wrap_angles)
         net = network
         self._starts = np.asarray(net.start_index)  # also where each program's block begins
@@ -120,6 +154,12 @@ class IntentionDecoder:
         self._kind = np.asarray(net.state_kind)
         self._program = np.asarray(net.state_program)
         self._action = np.asarray(net.state_action)
+        K = net.n_states
+        self._v = np.empty(6)
+        self._emis = np.empty(K)
+        self._d = np.empty(K)
+        self._d2 = np.empty(K)
+        self._inn = np.empty(K)
         self.reset()
 
     def reset(self) -> None:
@@ -127,6 +167,7 @@ class IntentionDecoder:
         tok = np.full(self.network.n_states, self.log_floor)
         tok[0] = 0.0
         self._tok = tok
+        self._tok_max = 0.0
         self._t = -1
 
     @property
@@ -169,25 +210,40 @@ class IntentionDecoder:
         """(emis, log psi*) for one observation: emis (K,) is log b_k(o_t) for emitting states
         (Eq. 1) and log psi* (Eq. 11 of the state nearest by Eq. 12) elsewhere."""
         x, y, th = self._observation(pose)
-        return self._emissions(x, y, th)
+        emis, log_psi = self._emissions(x, y, th)
+        return emis.copy(), log_psi
 
     def _emissions(self, x: float, y: float, th: float) -> tuple[np.ndarray, float]:
+        """log b_k(o_t) over all K states (Eq. 1, 4, 9) and log psi* (Eq. 11 at min r, Eq. 12),
+        the non-emitting entries set to log psi*. In place on preallocated buffers: the returned
+        array is overwritten by the next call."""
         net = self.network
         ox, oy = x - net._origin[0], y - net._origin[1]
-        q = net._F @ np.array([ox * ox, ox * oy, oy * oy, ox, oy, 1.0])  # Eq. 4 / Eq. 12 forms
-        log_psi = float(net._log_psi[int(np.argmin(q))])  # Eq. 11 at min r (Eq. 12)
-        logb = net._log_norm - 0.5 * q  # Eq. 4
-        n1 = net._n_reg1
-        if n1:  # Eq. 9, sigma^2 <= pi
-            d = np.abs(th - net._mu1)
-            d = np.minimum(d, _TWO_PI - d)
-            logb[:n1] += net._c1 - net._h1 * (d * d)
-        if n1 < len(logb):  # Eq. 9, sigma^2 > pi
-            c = np.cos(th - net._mu2)
+        v = self._v
+        v[0], v[1], v[2], v[3], v[4], v[5] = ox * ox, ox * oy, oy * oy, ox, oy, 1.0
+        emis = np.dot(v, net._G, out=self._emis)  # -r^2 / 2 (Eq. 4 exponent, Eq. 12)
+        log_psi = float(net._log_psi_all[int(np.argmax(emis))])  # Eq. 11 at min r (Eq. 12)
+        emis += net._const  # Eq. 4 normaliser + Eq. 9 first-regime constant
+        d, d2 = self._d, self._d2  # Eq. 9, sigma^2 <= pi: c1 - h1 * wrapped(theta - mu)^2
+        np.subtract(th, net._mu1, out=d)
+        np.abs(d, out=d)
+        np.subtract(_TWO_PI, d, out=d2)
+        np.minimum(d, d2, out=d)
+        d *= d
+        d *= net._h1
+        emis -= d
+        if len(net._reg2):  # Eq. 9, sigma^2 > pi: log of the Fourier series
+            c = net._cos2 * math.cos(th)
+            c += net._sin2 * math.sin(th)
             b = net._beta
-            logb[n1:] += np.log(b[:, 0] + c * (b[:, 1] + c * (b[:, 2] + c * b[:, 3])))
-        emis = np.full(net.n_states, log_psi)
-        emis[net._dens_to_global] = logb
+            series = b[3] * c
+            series += b[2]
+            series *= c
+            series += b[1]
+            series *= c
+            series += b[0]
+            emis[net._reg2] += np.log(series)
+        emis[net._non_emitting] = log_psi
         return emis, log_psi
 
     def update(self, pose: Pose | ArrayLike) -> IntentionEstimate:
@@ -199,16 +255,18 @@ class IntentionDecoder:
         emis, log_psi = self._emissions(x, y, th)
         tok = self._tok
         net = self.network
-        la00 = net.log_a00
         new = tok + self._log_self  # recurring arcs k -> k
-        inn = np.empty_like(tok)
+        inn = self._inn
         inn[0] = -np.inf
         np.add(tok[:-1], self._log_in_shift, out=inn[1:])  # (k - 1) -> k
-        inn[self._starts] = tok[0] + la00  # s00 -> s_p0
+        inn[self._starts] = tok[0] + net.log_a00  # s00 -> s_p0
         np.maximum(new, inn, out=new)
         new += emis
-        # s00 <- s00 (a = 1/(P+1)) and s00 <- s_pe (a = 1), both with psi*
-        new[0] = max(tok[0] + la00, float(tok[self._ends].max())) + log_psi
+        # s00 <- s00, s00 <- s_pe (a = 1) and, with abandon arcs, s00 <- any state; times psi*
+        g = max(tok[0] + net.log_a00_self, float(tok[self._ends].max()))
+        if self.log_abandon is not None:
+            g = max(g, self._tok_max + self.log_abandon)
+        new[0] = g + log_psi
         m = float(new.max())
         p = new - m
         # keep exp() out of float64's subnormal range (slow on x86): terms below e^-700 are
@@ -223,6 +281,7 @@ class IntentionDecoder:
         p /= s
         np.maximum(new, self.log_floor, out=new)
         self._tok = new
+        self._tok_max = m - lse
         self._t += 1
         return self._estimate(new, p)
 

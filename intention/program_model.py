@@ -24,6 +24,24 @@ An action without ON (or OFF) frames in every execution gets no ON (or OFF) stat
 are the paper's start and end states; they carry no density of their own (in lambda_net the arcs
 into them take the dynamic garbage value psi, Fig. 4).
 
+Sub-states of long actions (``state_frames``)
+---------------------------------------------
+One Gaussian per action (Fig. 2) summarises a whole Goto or AreaCoverage by one ellipse: a Goto
+round a table becomes an ellipse over half the room with a bimodal heading, an AreaCoverage a
+blob with a uniform heading, and any motion inside them is "explained" by the program. By
+default (``state_frames=STATE_FRAMES``, 10 frames = 2 s at 5 Hz) the ON span of action a is
+therefore split in time into ``parts[a] = max(1, round(mean ON length / state_frames))``
+consecutive sub-states ON_a.0 -> ON_a.1 -> ..., each execution's ON frames cut into that many
+equal-count pieces (``np.array_split``), so the sub-states of different executions cover the
+same fraction of the action. ``parts`` is fixed when the model is built and reused by `update`.
+Measured on the §4.2 set (scripts/plan_recognition.py, 20 random env trajectories, abandon arcs
+off in both): 79.9 % -> 93.7 % of random-trajectory frames garbage, training executions
+98.5 -> 99.1 % of frames correct, and after leaving lambda_2 in test 2 garbage wins back after
+11 instead of 36 frames. The price: a program is recognised from its beginning (its first
+sub-states), not from anywhere along its first action, and K grows (~4.5 states per action
+instead of ~2 on the benchmark's generated programs).
+``state_frames=None`` gives the paper's one ON state per action.
+
 Transitions (Eq. 10, per state)
 -------------------------------
 Eq. 10 sets a_ij to the ratio of the numbers of observations on the recurring and on the
@@ -34,8 +52,9 @@ the first frame of the next state (transition arc, E_k = number of executions), 
     a_kk = (N_k - E_k) / N_k,      a_k,k+1 = E_k / N_k,
 
 clipped to [a_min, 1 - a_min] (default 0.01) so a state of one frame can still be stayed in.
-The expected occupancy of ON_a against OFF_a over action a then equals the paper's Eq. 10 split
-|ON| / (|ON| + |OFF|) : |OFF| / (|ON| + |OFF|), which `ProgramModel.eq10_split` gives literally.
+The expected occupancy of ON_a (its sub-states summed) against OFF_a over action a then equals
+the paper's Eq. 10 split |ON| / (|ON| + |OFF|) : |OFF| / (|ON| + |OFF|), which
+`ProgramModel.eq10_split` gives literally.
 """
 
 from __future__ import annotations
@@ -58,6 +77,7 @@ from .densities import (
 
 __all__ = [
     "A_MIN",
+    "STATE_FRAMES",
     "OFF",
     "ON",
     "Execution",
@@ -72,6 +92,8 @@ ON = 0
 OFF = 1
 #: Floor (and 1 - ceiling) of the per-state self-loop probability.
 A_MIN = 0.01
+#: Default target length (frames) of one ON sub-state (see "Sub-states" in the module doc).
+STATE_FRAMES = 10
 
 Segment = tuple[ArrayLike, ArrayLike]
 Execution = Sequence[Segment]
@@ -112,11 +134,18 @@ def segments_from_labels(
 
 @dataclass(frozen=True, slots=True)
 class StateModel:
-    """One emitting state of lambda_p: action index, phase (ON or OFF) and its statistics."""
+    """One emitting state of lambda_p: action index, phase (ON or OFF), its statistics, and
+    for ON states the sub-state index `part` (0 .. parts[action] - 1; always 0 for OFF)."""
 
     action: int
     phase: int
     stats: SegmentStats
+    part: int = 0
+
+    @property
+    def key(self) -> tuple[int, int, int]:
+        """(action, phase, part): the state's place in the chain."""
+        return (self.action, self.phase, self.part)
 
 
 def _self_loop(n: float, segments: float, a_min: float) -> float:
@@ -134,34 +163,64 @@ def _check_primitives(primitives: Sequence[Primitive]) -> tuple[Primitive, ...]:
     return prims
 
 
-def _execution_stats(
+def _execution_arrays(
     execution: Execution, n_actions: int, wrap_angles: bool
-) -> dict[tuple[int, int], SegmentStats]:
-    """SegmentStats of each non-empty (action, phase) segment of one execution."""
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Validated (on, off) pose arrays of one execution, one pair per action."""
     segs = list(execution)
     if len(segs) != n_actions:
         raise ValueError(
             f"an execution needs one (on, off) pair per action: {n_actions}, got {len(segs)}"
         )
-    out: dict[tuple[int, int], SegmentStats] = {}
+    out = []
     for a, pair in enumerate(segs):
         if len(pair) != 2:
             raise ValueError(f"action {a}: expected an (on, off) pair of pose arrays")
-        for phase, arr in ((ON, pair[0]), (OFF, pair[1])):
-            what = f"action {a} {'on' if phase == ON else 'off'} poses"
-            o = as_poses(arr, wrap_angles=wrap_angles, name=what)
-            if len(o):
-                out[(a, phase)] = SegmentStats.from_poses(o)
+        on, off = (as_poses(arr, wrap_angles=wrap_angles,
+                            name=f"action {a} {'on' if ph == ON else 'off'} poses")
+                   for ph, arr in ((ON, pair[0]), (OFF, pair[1])))
+        out.append((on, off))
+    return out
+
+
+def _parts(executions: Sequence[list[tuple[np.ndarray, np.ndarray]]], n_actions: int,
+           state_frames: int | None) -> tuple[int, ...]:
+    """Sub-states per action: round(mean ON length / state_frames), at least 1."""
+    if state_frames is None:
+        return (1,) * n_actions
+    out = []
+    for a in range(n_actions):
+        lens = [len(ex[a][0]) for ex in executions if len(ex[a][0])]
+        mean = sum(lens) / len(lens) if lens else 0.0
+        out.append(max(1, int(mean / state_frames + 0.5)))
+    return tuple(out)
+
+
+def _execution_stats(
+    arrays: list[tuple[np.ndarray, np.ndarray]], parts: Sequence[int]
+) -> dict[tuple[int, int, int], SegmentStats]:
+    """SegmentStats of each non-empty (action, phase, part) segment of one execution; the ON
+    frames of action a are cut into parts[a] consecutive equal-count pieces."""
+    out: dict[tuple[int, int, int], SegmentStats] = {}
+    for a, (on, off) in enumerate(arrays):
+        for i, piece in enumerate(np.array_split(on, parts[a]) if len(on) else ()):
+            if len(piece):
+                out[(a, ON, i)] = SegmentStats.from_poses(piece)
+        if len(off):
+            out[(a, OFF, 0)] = SegmentStats.from_poses(off)
     return out
 
 
 class ProgramModel:
     """lambda_p (Fig. 2): a program's primitives and its left-right chain of ON/OFF states.
 
-    Immutable; `update` returns a new model. Build with `from_executions`.
+    `parts[a]` is the number of ON sub-states of action a (module doc); by default the largest
+    ON part index present + 1. Immutable; `update` returns a new model. Build with
+    `from_executions`.
     """
 
-    __slots__ = ("name", "primitives", "states", "pos_floor", "sigma_theta_floor", "a_min")
+    __slots__ = ("name", "primitives", "states", "parts", "pos_floor", "sigma_theta_floor",
+                 "a_min")
 
     def __init__(
         self,
@@ -172,17 +231,31 @@ class ProgramModel:
         pos_floor: float = POS_FLOOR,
         sigma_theta_floor: float = SIGMA_THETA_FLOOR,
         a_min: float = A_MIN,
+        parts: Sequence[int] | None = None,
     ) -> None:
         self.primitives = _check_primitives(primitives)
         sts = tuple(states)
         if not sts:
             raise ValueError("a program model needs at least one state (no observations?)")
-        keys = [(s.action, s.phase) for s in sts]
+        keys = [s.key for s in sts]
         if keys != sorted(set(keys)):
-            raise ValueError("states must be unique and in (action, phase) order")
+            raise ValueError("states must be unique and in (action, phase, part) order")
+        n = len(self.primitives)
+        if parts is None:
+            top = [0] * n
+            for s in sts:
+                if 0 <= s.action < n:
+                    top[s.action] = max(top[s.action], s.part)
+            parts = [t + 1 for t in top]
+        self.parts = tuple(int(k) for k in parts)
+        if len(self.parts) != n or min(self.parts) < 1:
+            raise ValueError(f"parts must hold one count >= 1 per action ({n}), got {parts!r}")
         for s in sts:
-            if not 0 <= s.action < len(self.primitives) or s.phase not in (ON, OFF):
-                raise ValueError(f"bad state (action={s.action}, phase={s.phase})")
+            if not 0 <= s.action < n or s.phase not in (ON, OFF) or not (
+                0 <= s.part < (self.parts[s.action] if s.phase == ON else 1)
+            ):
+                raise ValueError(f"bad state (action={s.action}, phase={s.phase}, "
+                                 f"part={s.part})")
         if not (pos_floor > 0 and sigma_theta_floor > 0 and 0 < a_min < 0.5):
             raise ValueError("pos_floor and sigma_theta_floor must be > 0, a_min in (0, 0.5)")
         self.states = sts
@@ -204,27 +277,34 @@ class ProgramModel:
         sigma_theta_floor: float = SIGMA_THETA_FLOOR,
         a_min: float = A_MIN,
         wrap_angles: bool = False,
+        state_frames: int | None = STATE_FRAMES,
     ) -> ProgramModel:
         """Build lambda_p from one or more executions, statistics pooled (Eq. 2–10, Fig. 2).
 
-        Pooling several executions gives exactly the statistics of all their samples together.
-        Raises ValueError for an empty program, no executions, a wrong number of (on, off) pairs,
-        or no observation at all; bad poses raise as in `as_poses`.
+        Pooling several executions gives exactly the statistics of all their samples together
+        (per state). `state_frames` sets the ON sub-states (module doc; None: one per action).
+        Raises ValueError for an empty program, no executions, a wrong number of (on, off)
+        pairs, or no observation at all; bad poses raise as in `as_poses`.
         """
         prims = _check_primitives(primitives)
-        execs = list(executions)
+        if state_frames is not None and (isinstance(state_frames, bool)
+                                         or not isinstance(state_frames, int)
+                                         or state_frames < 1):
+            raise ValueError(f"state_frames must be an int >= 1 or None, got {state_frames!r}")
+        execs = [_execution_arrays(ex, len(prims), wrap_angles) for ex in executions]
         if not execs:
             raise ValueError("need at least one execution of the program")
-        pooled: dict[tuple[int, int], SegmentStats] = {}
+        parts = _parts(execs, len(prims), state_frames)
+        pooled: dict[tuple[int, int, int], SegmentStats] = {}
         for ex in execs:
-            for key, st in _execution_stats(ex, len(prims), wrap_angles).items():
+            for key, st in _execution_stats(ex, parts).items():
                 pooled[key] = pooled[key].merge(st) if key in pooled else st
         if not pooled:
             raise ValueError("the executions contain no observations")
-        states = [StateModel(a, ph, pooled[(a, ph)]) for (a, ph) in sorted(pooled)]
+        states = [StateModel(a, ph, pooled[(a, ph, i)], i) for (a, ph, i) in sorted(pooled)]
         return cls(
             prims, states, name=name, pos_floor=pos_floor,
-            sigma_theta_floor=sigma_theta_floor, a_min=a_min,
+            sigma_theta_floor=sigma_theta_floor, a_min=a_min, parts=parts,
         )
 
     def update(
@@ -233,17 +313,19 @@ class ProgramModel:
         """Model update (§3.2.3): merge one new execution's statistics, Eq. 13–15, no old samples.
 
         decay=True (the paper's n_old = n_new, the default) lets old statistics decay
-        geometrically; decay=False pools (see `SegmentStats.merge`). A segment that is new (e.g. an
-        OFF span where earlier executions had none) adds its state.
+        geometrically; decay=False pools (see `SegmentStats.merge`). The execution's ON spans
+        are cut into the model's `parts`. A segment that is new (e.g. an OFF span where earlier
+        executions had none) adds its state.
         """
-        new = _execution_stats(execution, len(self.primitives), wrap_angles)
-        merged = {(s.action, s.phase): s.stats for s in self.states}
+        arrays = _execution_arrays(execution, len(self.primitives), wrap_angles)
+        new = _execution_stats(arrays, self.parts)
+        merged = {s.key: s.stats for s in self.states}
         for key, st in new.items():
             merged[key] = merged[key].merge(st, decay=decay) if key in merged else st
-        states = [StateModel(a, ph, merged[(a, ph)]) for (a, ph) in sorted(merged)]
+        states = [StateModel(a, ph, merged[(a, ph, i)], i) for (a, ph, i) in sorted(merged)]
         return ProgramModel(
             self.primitives, states, name=self.name, pos_floor=self.pos_floor,
-            sigma_theta_floor=self.sigma_theta_floor, a_min=self.a_min,
+            sigma_theta_floor=self.sigma_theta_floor, a_min=self.a_min, parts=self.parts,
         )
 
     # -- derived quantities ---------------------------------------------------------------------
@@ -279,13 +361,17 @@ class ProgramModel:
     def eq10_split(self) -> list[tuple[float, float] | None]:
         """Per action, the paper's literal Eq. 10 (a_ii, a_ij) from mean ON and OFF frame counts.
 
-        The mean is over the executions that visited each state; None for an action without
-        observations. It equals the expected ON : OFF occupancy of our two-state action.
+        The mean is over the executions that visited each state (ON sub-states summed); None
+        for an action without observations. It equals the expected ON : OFF occupancy of our
+        two-state action.
         """
-        mean_len = {(s.action, s.phase): s.stats.n / s.stats.segments for s in self.states}
+        n_on_a = [0.0] * self.n_actions
+        n_off_a = [0.0] * self.n_actions
+        for s in self.states:  # ON sub-states add up to the action's mean ON length
+            (n_on_a if s.phase == ON else n_off_a)[s.action] += s.stats.n / s.stats.segments
         out: list[tuple[float, float] | None] = []
         for a in range(self.n_actions):
-            n_on, n_off = mean_len.get((a, ON), 0.0), mean_len.get((a, OFF), 0.0)
+            n_on, n_off = n_on_a[a], n_off_a[a]
             out.append(eq10(n_on, n_off) if n_on + n_off > 0 else None)
         return out
 
@@ -302,13 +388,14 @@ class ProgramModel:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ProgramModel):
             return NotImplemented
-        if (self.primitives, self.name, self.pos_floor, self.sigma_theta_floor, self.a_min) != (
-            other.primitives, other.name, other.pos_floor, other.sigma_theta_floor, other.a_min
+        if (self.primitives, self.name, self.pos_floor, self.sigma_theta_floor, self.a_min,
+                self.parts) != (other.primitives, other.name, other.pos_floor,
+                                other.sigma_theta_floor, other.a_min, other.parts
         ) or len(self.states) != len(other.states):
             return False
         for s, o in zip(self.states, other.states, strict=True):
             a, b = s.stats, o.stats
-            if (s.action, s.phase) != (o.action, o.phase) or (a.n, a.segments) != (b.n, b.segments):
+            if s.key != o.key or (a.n, a.segments) != (b.n, b.segments):
                 return False
             for x, y in ((a.mean, b.mean), (a.cov, b.cov), (a.resultant, b.resultant)):
                 if not np.array_equal(x, y):

@@ -1,6 +1,6 @@
 """Synthetic pose streams for the intention models: programs of `cye.types` primitives executed
 by an idealised kinematic robot at 5 Hz, with noise (for tests and quick experiments; the
-simulator-based §4.2 reproduction lives elsewhere).
+simulator-based §4.2 reproduction is scripts/plan_recognition.py).
 
 The robot turns in place towards a goal, then drives straight at constant speed; AreaCoverage
 drives to the first corner and sweeps lanes along x; Vacuum, Stop and Continue stand still for a
@@ -17,9 +17,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from cye.types import AreaCoverage, GoHome, Goto, Move, Primitive, Turn
+from cye.types import AreaCoverage, GoHome, Goto, Move, Primitive, Turn, Vacuum
 
-__all__ = ["flatten", "random_walk", "simulate", "trajectory"]
+__all__ = ["flatten", "random_program", "random_walk", "simulate", "trajectory"]
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -189,3 +189,45 @@ def random_walk(
         x, y = nx, ny
         out.append(np.array([x, y, th]))
     return _noisy(out, rng, pos_noise, theta_noise)
+
+
+def random_program(
+    rng: np.random.Generator,
+    n_actions: int = 10,
+    *,
+    start: Sequence[float] = (0.0, 0.0),
+    bounds: tuple[float, float, float, float] = (0.0, 0.0, 15.0, 15.0),
+    step: tuple[float, float] = (1.0, 3.5),
+    area: float = 1.2,
+) -> list[Primitive]:
+    """A random program of `n_actions` primitives (for benchmarks): Goto a point `step` metres
+    away (60 %), AreaCoverage of a rectangle of at most `area` x `area` m beside the robot
+    (15 %), Vacuum on/off (15 %), GoHome (10 %), all inside `bounds`; `start` is where the
+    robot is when the program begins (the next actions follow on from each other)."""
+    x, y = float(start[0]), float(start[1])
+    home = (x, y)
+    vac = False
+    out: list[Primitive] = []
+    x0, y0, x1, y1 = bounds
+
+    def inside(px: float, py: float) -> tuple[float, float]:
+        return float(np.clip(px, x0 + 0.3, x1 - 0.3)), float(np.clip(py, y0 + 0.3, y1 - 0.3))
+
+    for _ in range(n_actions):
+        u = rng.uniform()
+        if u < 0.6 or not out:
+            ang, dist = rng.uniform(-np.pi, np.pi), rng.uniform(*step)
+            x, y = inside(x + dist * math.cos(ang), y + dist * math.sin(ang))
+            out.append(Goto(x, y))
+        elif u < 0.75:
+            w, h = rng.uniform(0.4, area, size=2)
+            ax, ay = inside(x + w, y + h)
+            out.append(AreaCoverage(x, y, ax, ay))
+            x, y = ax, ay  # roughly where the sweep ends
+        elif u < 0.9:
+            vac = not vac
+            out.append(Vacuum(on=vac))
+        else:
+            out.append(GoHome())
+            x, y = home
+    return out

@@ -28,8 +28,11 @@ ROOM = (-4.0, -1.0, 8.0, 6.0)
 @pytest.fixture(scope="module")
 def world():
     rng = np.random.default_rng(0)
+    # 4 runs each (§4.2); program 3 is a patrol loop T1 -> T2 -> T3 recorded from T3, so that
+    # "T3, T1, T2, T3" of the second test sequence starts it
+    starts = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (*T3, 0.0)]
     execs = [
-        [simulate(p, rng, via_jitter=0.15 if i < 2 else 0.0) for _ in range(4)]  # 4 runs (§4.2)
+        [simulate(p, rng, start=starts[i], via_jitter=0.15 if i < 2 else 0.0) for _ in range(4)]
         for i, p in enumerate(PROGRAMS)
     ]
     models = [ProgramModel.from_executions(p, e, name=f"program {i + 1}")
@@ -190,7 +193,7 @@ def test_far_away_and_extreme_poses_never_give_nan(world):
         e = dec.update(o)
         assert np.all(np.isfinite(e.log_scores)) and e.is_garbage
     # and it still recognises afterwards
-    poses, _, _ = flatten(simulate(PROGRAMS[2], np.random.default_rng(9)))
+    poses, _, _ = flatten(simulate(PROGRAMS[2], np.random.default_rng(9), start=(*T3, 0.0)))
     est = dec.run(poses)
     assert np.mean(_programs(est) == 2) > 0.9
 
@@ -208,13 +211,19 @@ def test_decoder_rejects_bad_construction(world):
 
 class ReferenceDecoder:
     """Fig. 4 written plainly: Python loops over programs and states, densities from
-    `cye.intention.densities` directly. Same topology and epsilon floor as the decoder."""
+    `cye.intention.densities` directly. Same topology, abandon arcs, garbage loop and epsilon
+    floor as the decoder."""
 
-    def __init__(self, models, log_floor):
+    def __init__(self, models, log_floor, log_abandon=None, garbage_loop=None):
         self.models = models
         self.dens = [m.densities() for m in models]
         self.loops = [m.self_loops() for m in models]
-        self.la = math.log(1.0 / (len(models) + 1))
+        P = len(models)
+        if garbage_loop is None:
+            self.la = self.la_self = math.log(1.0 / (P + 1))
+        else:
+            self.la, self.la_self = math.log((1 - garbage_loop) / P), math.log(garbage_loop)
+        self.abandon = log_abandon
         self.floor = log_floor
         self.g = 0.0
         self.tok = [dict(start=log_floor, emit=[log_floor] * m.n_states, end=log_floor)
@@ -238,7 +247,10 @@ class ReferenceDecoder:
                     best_r, psi = r, float(log_psi(d.cov))
                 lb.append(float(log_b(o, d.mean, d.cov, d.mu_theta, d.sigma2_theta)))
             logbs.append(lb)
-        g_new = max(self.g + self.la, max(t["end"] for t in self.tok)) + psi
+        g_new = max(self.g + self.la_self, max(t["end"] for t in self.tok))
+        if self.abandon is not None:  # every state -> s00
+            g_new = max(g_new, float(self.flat().max()) + self.abandon)
+        g_new += psi
         new = []
         for t, lb, loops in zip(self.tok, logbs, self.loops, strict=True):
             start = self.g + self.la + psi
@@ -262,9 +274,16 @@ class ReferenceDecoder:
         return int(np.argmax(flat)), flat
 
 
-@pytest.mark.parametrize("log_floor", [math.log(1e-300), -30.0])
-def test_vectorised_decoder_equals_reference_loop(world, log_floor):
+@pytest.mark.parametrize(("log_floor", "log_abandon", "garbage_loop"), [
+    (math.log(1e-300), None, None),  # the paper's Fig. 3 / Fig. 4
+    (-30.0, None, None),
+    (math.log(1e-300), -30.0, None),  # the defaults
+    (math.log(1e-300), -8.0, 0.9),
+])
+def test_vectorised_decoder_equals_reference_loop(world, log_floor, log_abandon, garbage_loop):
     net, execs = world
+    if garbage_loop is not None:
+        net = Network(net.models, garbage_loop=garbage_loop)
     rng = np.random.default_rng(3)
     stream = np.vstack([
         flatten(execs[1][2])[0][:120],
@@ -272,10 +291,33 @@ def test_vectorised_decoder_equals_reference_loop(world, log_floor):
         flatten(execs[2][3])[0],
         flatten(execs[0][1])[0][::3],
     ])
-    dec = IntentionDecoder(net, log_floor=log_floor)
-    ref = ReferenceDecoder(list(net.models), log_floor)
+    dec = IntentionDecoder(net, log_floor=log_floor, log_abandon=log_abandon)
+    ref = ReferenceDecoder(list(net.models), log_floor, log_abandon, garbage_loop)
     for o in stream:
         e = dec.update(o)
         k, flat = ref.update(o)
         assert e.state == k
         np.testing.assert_allclose(e.log_scores, flat, rtol=1e-9, atol=1e-6)
+
+
+def test_batch_emissions_and_dense_transitions_match_the_decoder(world):
+    net, execs = world
+    poses = flatten(execs[1][0])[0][:40]
+    emis, log_psi = net.log_emissions(poses)
+    dec = IntentionDecoder(net)
+    for t, o in enumerate(poses):
+        e, lp = dec.log_densities(o)
+        np.testing.assert_allclose(emis[t], e, rtol=1e-12, atol=1e-9)
+        assert log_psi[t] == pytest.approx(lp)
+    a = net.transition_matrix()
+    np.testing.assert_allclose(a.sum(axis=1), 1.0)
+    # the paper's Viterbi (no abandon arcs) over the dense matrix picks the decoder's states
+    dec = IntentionDecoder(net, log_abandon=None)
+    with np.errstate(divide="ignore"):
+        la = np.log(a)
+    delta = np.full(net.n_states, -np.inf)
+    delta[0] = 0.0
+    for t, o in enumerate(poses):
+        delta = np.max(delta[:, None] + la, axis=0) + emis[t]
+        assert dec.update(o).state == int(np.argmax(delta))
+    assert net.transition_matrix(-20.0)[5, 0] == pytest.approx(math.exp(-20.0))

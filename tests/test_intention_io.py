@@ -90,3 +90,31 @@ def test_bad_files_raise_value_error(tmp_path, network):
         load_network(model)
     with pytest.raises(ValueError):
         load_model(tmp_path / "does-not-exist.npz")
+
+
+def test_sub_states_and_garbage_loop_round_trip(tmp_path, network):
+    assert max(max(m.parts) for m in network.models) > 1  # the default sub-states
+    net = Network(network.models, garbage_loop=0.8)
+    save_network(tmp_path / "g.npz", net)
+    back = load_network(tmp_path / "g.npz")
+    assert back.garbage_loop == 0.8 and back.log_a00 == net.log_a00
+    assert [m.parts for m in back.models] == [m.parts for m in net.models]
+    np.testing.assert_array_equal(back.state_part, net.state_part)
+
+
+def test_version_1_files_still_load(tmp_path):
+    rng = np.random.default_rng(5)
+    m = ProgramModel.from_executions(PROGRAMS[0], [simulate(PROGRAMS[0], rng)],
+                                     state_frames=None)
+    path = tmp_path / "v2.npz"
+    save_model(path, m)
+    with np.load(path, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files if k != "state_part"}
+    meta = json.loads(str(data["meta"][()]))
+    meta["version"] = 1
+    for prog in meta["programs"]:
+        del prog["parts"]
+    data["meta"] = np.array(json.dumps(meta))
+    old = tmp_path / "v1.npz"
+    np.savez(old, **data)
+    assert load_model(old) == m

@@ -79,11 +79,22 @@ def test_eq10_literal():
         eq10(0, 0)
 
 
-def test_four_executions_pool_to_the_statistics_of_all_samples():
+def _piece(ex, s, parts):
+    """The frames of execution `ex` that state `s` models (its ON part or its OFF span)."""
+    seg = np.asarray(ex[s.action][s.phase]).reshape(-1, 3)
+    if s.phase == OFF:
+        return seg
+    return np.array_split(seg, parts[s.action])[s.part] if len(seg) else seg
+
+
+@pytest.mark.parametrize("state_frames", [None, 10, 4])
+def test_four_executions_pool_to_the_statistics_of_all_samples(state_frames):
     execs = _execs(4)
-    m = ProgramModel.from_executions(PROG, execs)
+    m = ProgramModel.from_executions(PROG, execs, state_frames=state_frames)
+    if state_frames is None:
+        assert m.parts == (1,) * len(PROG)
     for s in m.states:
-        arrs = [ex[s.action][s.phase] for ex in execs]
+        arrs = [_piece(ex, s, m.parts) for ex in execs]
         want = SegmentStats.from_poses(np.vstack(arrs))
         assert s.stats.n == want.n
         assert s.stats.segments == sum(len(a) > 0 for a in arrs)
@@ -94,16 +105,44 @@ def test_four_executions_pool_to_the_statistics_of_all_samples():
 
 def test_update_without_decay_equals_building_from_all_executions():
     execs = _execs(4, seed=1)
-    m = ProgramModel.from_executions(PROG, execs[:1])
+    m = ProgramModel.from_executions(PROG, execs[:1], state_frames=None)
     for ex in execs[1:]:
         m = m.update(ex, decay=False)
-    full = ProgramModel.from_executions(PROG, execs)
-    assert [(s.action, s.phase) for s in m.states] == [(s.action, s.phase) for s in full.states]
+    full = ProgramModel.from_executions(PROG, execs, state_frames=None)
+    assert [s.key for s in m.states] == [s.key for s in full.states]
     for a, b in zip(m.states, full.states, strict=True):
         assert a.stats.n == b.stats.n and a.stats.segments == b.stats.segments
         np.testing.assert_allclose(a.stats.mean, b.stats.mean)
         np.testing.assert_allclose(a.stats.cov, b.stats.cov, atol=1e-12)
     np.testing.assert_allclose(m.self_loops(), full.self_loops())
+
+
+def test_update_keeps_the_sub_states_and_pools_per_part():
+    execs = _execs(4, seed=1)
+    m = ProgramModel.from_executions(PROG, execs[:1])  # parts fixed by the first execution
+    assert max(m.parts) > 1
+    for ex in execs[1:]:
+        m = m.update(ex, decay=False)
+    assert m.parts == ProgramModel.from_executions(PROG, execs[:1]).parts
+    for s in m.states:
+        want = SegmentStats.from_poses(np.vstack([_piece(ex, s, m.parts) for ex in execs]))
+        assert s.stats.n == want.n
+        np.testing.assert_allclose(s.stats.mean, want.mean)
+        np.testing.assert_allclose(s.stats.cov, want.cov, atol=1e-12)
+    # chain order: action, then ON parts, then OFF
+    assert [s.key for s in m.states] == sorted(s.key for s in m.states)
+    assert ProgramModel.from_executions(PROG, execs, state_frames=None).n_states < m.n_states
+
+
+def test_sub_state_counts_follow_the_mean_on_length():
+    ex = [(_pose_block(23), _pose_block(2)), (_pose_block(1), _pose_block(0)),
+          (_pose_block(4), _pose_block(0)), (_pose_block(15), _pose_block(0))]
+    m = ProgramModel.from_executions(PROG, [ex], state_frames=10)
+    assert m.parts == (2, 1, 1, 2)  # round(23 / 10), at least 1, round(1.5) up
+    assert [s.stats.n for s in m.states if s.action == 0] == [12, 11, 2]
+    assert m.eq10_split()[0] == pytest.approx(eq10(23, 2))  # parts add up to the action
+    with pytest.raises(ValueError, match="state_frames"):
+        ProgramModel.from_executions(PROG, [ex], state_frames=0)
 
 
 def test_update_with_decay_follows_a_moved_via_point():
@@ -196,3 +235,16 @@ def test_network_layout_and_shared_garbage_state():
         assert net.log_in[idx[1]] == 0.0  # s_p0 -> first state
     with pytest.raises(ValueError):
         Network([])
+
+
+def test_update_with_fewer_on_frames_than_sub_states():
+    ex = [(_pose_block(40), _pose_block(2)), (_pose_block(1), _pose_block(0)),
+          (_pose_block(4), _pose_block(0)), (_pose_block(3), _pose_block(0))]
+    m = ProgramModel.from_executions(PROG, [ex], state_frames=10)
+    assert m.parts[0] == 4
+    short = [(_pose_block(2, 0.1), _pose_block(0)), *ex[1:]]  # 2 frames for 4 sub-states
+    m2 = m.update(short, decay=False)
+    assert [s.key for s in m2.states] == [s.key for s in m.states]
+    n = {s.key: s.stats.n for s in m2.states}
+    assert n[(0, ON, 0)] == 11 and n[(0, ON, 1)] == 11 and n[(0, ON, 2)] == 10
+    assert np.all(np.isfinite(m2.self_loops()))
