@@ -109,13 +109,16 @@ def main() -> None:
     n, t = timed(semi_step, args.seconds)
     rows.append(("RunToCompletion (Goto legs)", n / t))
 
-    plan_times = []
+    plan_times, plan_cpu = [], []
     dock = env.world.room.dock
     for _ in range(200):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         env.nav.plan(dock[:2], (5.3, 4.0))
         plan_times.append(time.perf_counter() - start)
+        plan_cpu.append(time.process_time() - cpu)
     plan_ms = 1e3 * statistics.median(plan_times)
+    # CPU time is what the planner itself costs; wall time also counts waiting for a core
+    plan_cpu_ms = 1e3 * sum(plan_cpu) / len(plan_cpu)
 
     print(
         f"machine: {platform.machine()} {platform.processor() or ''} "
@@ -134,7 +137,9 @@ def main() -> None:
     for name, rate in rows:
         print(f"env.step/s {name:<27}: {rate:10,.0f}")
     print(f"RunToCompletion sim time/wall : {sim_time / args.seconds:10,.0f}x real time")
-    print(f"Goto plan dock -> far corner  : {plan_ms:10.2f} ms median of 200  (goal < 5)")
+    print(f"Goto plan dock -> far corner  : {plan_ms:10.2f} ms wall, median of 200  (goal < 5)")
+    print(f"                     CPU time : {plan_cpu_ms:10.2f} ms mean of 200")
+    print(f"load average during the run   : {os.getloadavg()[0]:10.2f} (on {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":
