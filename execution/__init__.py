@@ -6,8 +6,8 @@ programming by doing and the program library.
   the primitive it was in; Stop cancels single tasks and halts programs. Per env step:
   ``env.step(ex.act())`` then ``ex.observe(obs, info)``.
 - `task_primitives` / `DEFAULT_TASKS` (`tasks`): the one mapping from a task name and params
-  (Table 2) to primitives (Table 3); `PROGRAM_COMMANDS` are "program", "complete",
-  "execute_program".
+  (Table 2) to primitives (Table 3); `PROGRAM_COMMANDS` are "program_record", "program_complete",
+  "program_execute" (the task names of assets/semantics.json).
 - `LearningSession`, `ExecutionRecord` (`programs`): programming by doing, and per run the poses
   at 5 Hz labelled with action index and ON/OFF phase (``record.segments()`` is the intention
   layer's per-action ``(on, off)`` input).

@@ -426,14 +426,14 @@ class Executor:
         name = request.params.get("name")
         if name is not None and not isinstance(name, str):
             raise TypeError(f"{request.task!r} param 'name' must be a str, got {name!r}")
-        if request.task == "complete":
+        if request.task == "program_complete":
             self._complete(request, name)
             return
         if name is None or not normalize_name(name):
             self._reject(request, f"{request.task!r} needs a program name", reason="no_name")
             return
         name = " ".join(name.split())
-        if request.task == "program":
+        if request.task == "program_record":
             self._program(request, name)
         else:
             self._execute(request, name)

@@ -60,7 +60,7 @@ __all__ = [
 PrimitiveFactory = Callable[[Mapping[str, Any]], Sequence[Primitive]]
 
 #: Task names that act on programs (Table 2's low-priority rows), handled by the executor.
-PROGRAM_COMMANDS: tuple[str, ...] = ("program", "complete", "execute_program")
+PROGRAM_COMMANDS: tuple[str, ...] = ("program_record", "program_complete", "program_execute")
 
 
 def _need(task: str, params: Mapping[str, Any], *names: str) -> list[Any]:

@@ -1,4 +1,6 @@
-"""Intention interpretation (Figure 1, second block): symbols -> prioritised tasks; program
+"""Intention interpretation (Figure 1, second block): symbols -> prioritised tasks (the
+semantics database of Table 2 as data, `cye.intention.semantics`; multimodal fusion,
+`cye.intention.fusion`); program
 CDHMMs (§3.2): lambda_p per program (ON/OFF states per action, long ON spans in sub-states),
 lambda_net with the shared garbage state, online token passing with dynamic garbage collection
 (plus abandon arcs), model update, npz/JSON storage. Deviations from the paper and why:
@@ -26,6 +28,7 @@ from cye.intention.densities import (
     merge_moments,
     wrapped_normal_sum,
 )
+from cye.intention.fusion import FusionConfig, FusionEngine, FusionEvent, Window, fuse, requests
 from cye.intention.io import load_model, load_network, save_model, save_network
 from cye.intention.network import Network
 from cye.intention.program_model import (
@@ -38,8 +41,19 @@ from cye.intention.program_model import (
     eq10,
     segments_from_labels,
 )
+from cye.intention.semantics import Semantics, SemanticsError, load_semantics, to_primitive
 
 __all__ = [
+    "FusionConfig",
+    "FusionEngine",
+    "FusionEvent",
+    "Semantics",
+    "SemanticsError",
+    "Window",
+    "fuse",
+    "load_semantics",
+    "requests",
+    "to_primitive",
     "DEFAULT_LOG_ABANDON",
     "DEFAULT_LOG_FLOOR",
     "OFF",

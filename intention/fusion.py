@@ -62,7 +62,7 @@ __all__ = [
 ]
 
 EventKind = Literal["task", "rejected", "merged", "ignored"]
-_HAND_ORDER = {"left": 0, "right": 1, "both": 2}
+_HAND_ORDER = {"left": 0, "right": 1, "both": 2, "unknown": 3}
 
 
 @dataclass(frozen=True, slots=True)
@@ -195,11 +195,11 @@ class FusionEngine:
         self.config = config if config is not None else FusionConfig()
         self.pose = pose
         self.now = -math.inf
-        self._words: list[Symbol] = []
-        self._utt_key: object = None
+        self._open: dict[object, list[Symbol]] = {}  # open utterances by utterance id
         self._gestures: list[_Gesture] = []
         self._pending: list[_Command] = []
         self._stop_until = -math.inf
+        self._latest = -math.inf  # latest symbol end seen (the clock after a flush)
         sem = self.semantics
         self._speech_entries = [e for e in sem.entries if e.speech]
         self._gesture_entries = sorted(
@@ -225,6 +225,7 @@ class FusionEngine:
         out: list[FusionEvent] = []
         if not isinstance(symbol, Symbol):
             return [FusionEvent("rejected", self._clock(), f"not a Symbol: {symbol!r}")]
+        self._latest = max(self._latest, symbol.end)
         if symbol.kind == "word":
             out += self._push_word(symbol)
         else:
@@ -239,10 +240,15 @@ class FusionEngine:
         return self._tick()
 
     def flush(self) -> list[FusionEvent]:
-        """End of stream: close every utterance and window, reject what is left incomplete."""
-        out = self._close_utterance()
+        """End of stream: close every utterance and window, reject what is left incomplete.
+        The engine can go on afterwards, its clock at the latest symbol seen."""
+        out: list[FusionEvent] = []
+        for key in sorted(self._open, key=lambda k: self._open[k][0].start):
+            out += self._close_utterance(key)
+        before = self.now
         self.now = math.inf
         out += self._tick()
+        self.now = max(before, self._latest)
         return out
 
     def process(self, symbols: Iterable[Symbol], pose: Pose | None = None) -> list[FusionEvent]:
@@ -269,27 +275,30 @@ class FusionEngine:
         return self.now if math.isfinite(self.now) else 0.0
 
     def _push_word(self, w: Symbol) -> list[FusionEvent]:
+        """Add a word to its utterance (by ``params["utterance"]``, so overlapping utterances
+        from two backends stay apart); close it when final, after a pause, or when complete."""
         out: list[FusionEvent] = []
-        key = w.params.get("utterance") if isinstance(w.params, Mapping) else None
-        if self._words:
-            last = self._words[-1]
-            new_key = key is not None and self._utt_key is not None and key != self._utt_key
-            if new_key or w.start - last.end > self.config.utterance_gap:
-                out += self._close_utterance()
-        if not self._words:
-            self._utt_key = key
-        self._words.append(w)
-        self._words.sort(key=lambda s: (s.start, s.end))
-        if w.params.get("final") is True or not self._could_continue():
-            out += self._close_utterance()
+        key = w.params.get("utterance")
+        try:
+            hash(key)
+        except TypeError:
+            key = repr(key)
+        group = self._open.get(key)
+        if group and w.start - max(x.end for x in group) > self.config.utterance_gap:
+            out += self._close_utterance(key)
+        group = self._open.setdefault(key, [])
+        group.append(w)
+        group.sort(key=lambda s: (s.start, s.end))
+        if w.params.get("final") is True or not self._could_continue(group):
+            out += self._close_utterance(key)
         return out
 
     def _norm(self, w: Symbol) -> str:
         return w.name.strip().lower()
 
-    def _could_continue(self) -> bool:
-        """True if more words could still complete or extend the open utterance's last command."""
-        names = [self._norm(w) for w in self._words if self._norm(w) not in self.semantics.fillers]
+    def _could_continue(self, words: Sequence[Symbol]) -> bool:
+        """True if more words could still complete or extend the utterance's last command."""
+        names = [self._norm(w) for w in words if self._norm(w) not in self.semantics.fillers]
         if not names:
             return True
         if any(n not in self._vocab for n in names):
@@ -383,12 +392,10 @@ class FusionEngine:
             i += best[0]
         return cmds, []
 
-    def _close_utterance(self) -> list[FusionEvent]:
-        if not self._words:
+    def _close_utterance(self, key: object) -> list[FusionEvent]:
+        words = self._open.pop(key, [])
+        if not words:
             return []
-        words = list(self._words)
-        self._words = []
-        self._utt_key = None
         sem = self.semantics
         kept = [w for w in words if self._norm(w) not in sem.fillers]
         names = [self._norm(w) for w in kept]
@@ -504,7 +511,7 @@ class FusionEngine:
                     "rejected", t, f"waive speed must be >= 0, got {params['speed']}", symbols=(g,)
                 )
             ]
-        hand = g.source if g.source in _HAND_ORDER else "both"
+        hand = g.source if g.source in ("left", "right", "both") else "unknown"
         rec = _Gesture(g, name, hand, params)
         self._gestures.append(rec)
         return self._try_gesture_entries(rec)
@@ -563,8 +570,9 @@ class FusionEngine:
     def _tick(self) -> list[FusionEvent]:
         out: list[FusionEvent] = []
         cfg = self.config
-        if self._words and self.now > self._words[-1].end + cfg.utterance_gap + cfg.latency:
-            out += self._close_utterance()
+        for key in [k for k, g in self._open.items()
+                    if self.now > max(w.end for w in g) + cfg.utterance_gap + cfg.latency]:
+            out += self._close_utterance(key)  # fmt: skip
         # resolve commands whose windows have closed, in closing order
         while True:
             due = [c for c in self._pending if c.close < self.now]
@@ -597,7 +605,7 @@ class FusionEngine:
 
     def _wanted(self, g: _Gesture) -> bool:
         """True if a pending command, or the open utterance, could still take `g`."""
-        if self._words and self._words[0].start <= g.symbol.end + self._max_lead:
+        if any(grp[0].start <= g.symbol.end + self._max_lead for grp in self._open.values()):
             return True
         for c in self._pending:
             win = self.config.window(c.entry.window)

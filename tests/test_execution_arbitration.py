@@ -77,7 +77,7 @@ def test_low_priority_program_preempted_by_a_move_resumes_its_goto_and_completes
     robot now is) and completes."""
     lib = ProgramLibrary([Program("One", (Goto(2.0, 1.0), Goto(4.0, 1.0)))])
     run = Run(env, lib, config=ExecutorConfig(online_modification=False))
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.until(lambda: run.ex.stack[0].step == 1 and run.xy[0] > 2.6)  # on its second leg
     run.req("move", HIGH, v=-0.3, direction=0.0, duration=1.0)  # user pulls it back
     run.step()
@@ -132,7 +132,7 @@ def test_equal_priorities_are_served_first_come_first_served(env):
 def test_stop_cancels_single_tasks_halts_programs_and_holds_the_robot(env):
     lib = ProgramLibrary([Program("One", (Goto(3.0, 1.0), Goto(3.0, 2.5)))])
     run = Run(env, lib)
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.until(lambda: run.xy[0] > 1.6)
     run.req("goto", MEDIUM, x=2.0, y=3.0)  # preempts the program
     run.req("goto", MEDIUM, x=1.0, y=3.0)  # queued
@@ -148,7 +148,7 @@ def test_stop_cancels_single_tasks_halts_programs_and_holds_the_robot(env):
     rejected = run.req("goto", MEDIUM, x=4.0, y=4.0)
     assert rejected[0].kind == "rejected" and rejected[0].level == "warning"
     assert "Stop is in force" in rejected[0].message
-    assert run.req("execute_program", LOW, name="One")[0].data["reason"] == "stop_in_force"
+    assert run.req("program_execute", LOW, name="One")[0].data["reason"] == "stop_in_force"
     assert run.ex.stop_in_force
     run.until(lambda: run.kinds("stopped"), max_steps=10)
     assert abs(run.obs["velocity"][0]) < 0.02
@@ -163,7 +163,7 @@ def test_stop_cancels_single_tasks_halts_programs_and_holds_the_robot(env):
     # "execute program One" resumes it at the primitive it was in
     assert (
         "resuming program 'One' at step 1/2"
-        in run.req("execute_program", LOW, name="one")[0].message
+        in run.req("program_execute", LOW, name="one")[0].message
     )
     run.until_idle()
     assert run.kinds("completed")[-1].message == "done: program 'One'"
@@ -218,7 +218,7 @@ def test_a_failing_primitive_fails_its_task_and_halts_a_program(env):
     assert failed and failed[0].level == "warning"
     assert "goto(5.95, 4.95) failed" in failed[0].message
     assert run.ex.idle
-    run.req("execute_program", LOW, name="Bad")
+    run.req("program_execute", LOW, name="Bad")
     run.until(lambda: run.kinds("halted"))
     assert "step 2" in run.kinds("halted")[0].message
     assert [(v.state, v.step) for v in run.ex.stack] == [("halted", 1)]
@@ -243,22 +243,22 @@ def test_bad_input_gives_a_message_and_loses_nothing(env, tmp_path):
 
     assert (
         "there is no program 'Three' (known: 'One', 'Empty')"
-        in rejected("execute_program", name="Three").message
+        in rejected("program_execute", name="Three").message
     )
-    assert "outside learning mode" in rejected("complete").message
-    assert "has no steps" in rejected("execute_program", name="empty").message
-    assert "needs a program name" in rejected("program").message
+    assert "outside learning mode" in rejected("program_complete").message
+    assert "has no steps" in rejected("program_execute", name="empty").message
+    assert "needs a program name" in rejected("program_record").message
     assert "outside [0, 6]" in rejected("goto", x=7.5, y=2.0).message  # pointed off the floor
-    run.req("program", LOW, name="Two")
-    assert "already programming 'Two'" in rejected("program", name="Three").message
-    assert "finish programming 'Two'" in rejected("execute_program", name="One").message
-    assert "not 'One'" in rejected("complete", name="One").message
+    run.req("program_record", LOW, name="Two")
+    assert "already programming 'Two'" in rejected("program_record", name="Three").message
+    assert "finish programming 'Two'" in rejected("program_execute", name="One").message
+    assert "not 'One'" in rejected("program_complete", name="One").message
     assert run.ex.learning == "Two"
     assert run.ex.stack == stack  # the running task was not disturbed
     run.until_idle()
     assert _near(run.xy, 3.0, 2.0)
     assert (tmp_path / "p.json").read_text() == saved  # the library is untouched
-    assert run.req("complete", LOW)[0].kind == "not_stored"  # nothing recorded: not stored
+    assert run.req("program_complete", LOW)[0].kind == "not_stored"  # nothing recorded: not stored
 
 
 def test_programmer_errors_raise(env):
@@ -270,7 +270,7 @@ def test_programmer_errors_raise(env):
     with pytest.raises(ValueError, match="needs param"):
         ex.submit(TaskRequest("goto", {"x": 1.0}, 1, 0.0))
     with pytest.raises(TypeError):
-        ex.submit(TaskRequest("program", {"name": 1}, 1, 0.0))
+        ex.submit(TaskRequest("program_record", {"name": 1}, 1, 0.0))
     with pytest.raises(RuntimeError, match="without act"):
         ex.observe({}, {})
     ex.act()

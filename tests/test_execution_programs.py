@@ -33,7 +33,7 @@ def env(_env):
 def test_learning_mode_records_executed_primitives_and_replays_them(env, tmp_path):
     lib = ProgramLibrary.open(tmp_path / "programs.json")
     run = Run(env, lib)
-    events = run.req("program", LOW, name="Two")
+    events = run.req("program_record", LOW, name="Two")
     assert events[0].kind == "learning" and run.ex.learning == "Two"
     run.step(3)  # before the first command: not part of the program
     for task, params in [
@@ -46,7 +46,7 @@ def test_learning_mode_records_executed_primitives_and_replays_them(env, tmp_pat
         run.req(task, MEDIUM, **params)
         run.until_idle()
         run.step(4)  # the robot waits for the user's next command (OFF frames)
-    stored = run.req("complete", LOW)
+    stored = run.req("program_complete", LOW)
     assert [e.kind for e in stored] == ["stored", "recorded"]
     assert run.ex.learning is None
     steps = (Vacuum(on=True), Goto(2.5, 1.0), Turn(1.0, 0.6), Vacuum(on=False))
@@ -69,7 +69,7 @@ def test_learning_mode_records_executed_primitives_and_replays_them(env, tmp_pat
     run.req("gohome", MEDIUM)
     run.until_idle()
     mark = len(run.sent)
-    run.req("execute_program", LOW, name="Two")
+    run.req("program_execute", LOW, name="Two")
     run.until_idle()
     sent = [p for p in run.sent[mark:] if p.kind != "continue"]
     assert sent == list(steps)
@@ -80,7 +80,7 @@ def test_learning_mode_records_executed_primitives_and_replays_them(env, tmp_pat
 
 def test_complete_keeps_a_command_still_running_and_stop_drops_cancelled_ones(env):
     run = Run(env)
-    run.req("program", LOW, name="Quick")
+    run.req("program_record", LOW, name="Quick")
     run.req("goto", MEDIUM, x=2.0, y=2.0)
     run.step(3)
     run.req("stop", 9)  # cancels this Goto: not recorded
@@ -88,20 +88,20 @@ def test_complete_keeps_a_command_still_running_and_stop_drops_cancelled_ones(en
     run.req("goto", MEDIUM, x=2.0, y=1.0)
     run.req("goto", MEDIUM, x=3.0, y=1.0)  # still queued when "complete" arrives
     run.step(2)
-    run.req("complete", LOW)
+    run.req("program_complete", LOW)
     assert run.ex.library.get("Quick").steps == (Goto(2.0, 1.0), Goto(3.0, 1.0))
 
 
 def test_waive_renewals_are_recorded_as_what_ran_and_merged(env):
     run = Run(env)
-    run.req("program", LOW, name="Waive")
+    run.req("program_record", LOW, name="Waive")
     for _ in range(4):  # four Waive renewals, 0.4 s apart
         run.req("move", HIGH, v=0.3, duration=1.0)
         run.step(2)
     run.until_idle()
     run.req("turn", HIGH, omega=1.0, duration=0.4)
     run.until_idle()
-    run.req("complete", LOW)
+    run.req("program_complete", LOW)
     (move, turn) = run.ex.library.get("Waive").steps
     assert isinstance(move, Move) and move.v == 0.3
     assert move.duration == pytest.approx(3 * 0.4 + 1.0, abs=0.05)  # 3 cut short + 1 whole
@@ -113,7 +113,7 @@ def test_an_interruption_is_registered_as_an_extra_primitive_of_the_program(env,
         [Program("One", (Goto(2.0, 1.0), Goto(4.0, 1.0)))], path=tmp_path / "programs.json"
     )
     run = Run(env, lib)
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.until(lambda: run.ex.stack[0].step == 1 and run.xy[0] > 2.6)
     run.req("move", HIGH, v=-0.3, duration=0.8)  # the user's Waive, as two renewals
     run.step(2)
@@ -136,7 +136,7 @@ def test_an_interruption_is_registered_as_an_extra_primitive_of_the_program(env,
     run.req("gohome", MEDIUM)
     run.until_idle()
     mark = len(run.sent)
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.until_idle()
     assert [p.kind for p in run.sent[mark:] if p.kind != "continue"] == ["goto", "move", "goto"]
 
@@ -144,7 +144,7 @@ def test_an_interruption_is_registered_as_an_extra_primitive_of_the_program(env,
 def test_online_modification_can_be_switched_off(env):
     lib = ProgramLibrary([Program("One", (Goto(2.0, 1.0), Goto(3.0, 1.0)))])
     run = Run(env, lib, config=ExecutorConfig(online_modification=False))
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.step(5)
     run.req("turn", HIGH, omega=1.0, duration=0.4)
     run.until_idle()
@@ -157,10 +157,10 @@ def test_a_save_that_fails_is_reported_and_the_program_kept_in_memory(env, tmp_p
     lib = ProgramLibrary.open(path)
     path.write_text("{ corrupted by someone else")
     run = Run(env, lib)
-    run.req("program", LOW, name="One")
+    run.req("program_record", LOW, name="One")
     run.req("goto", MEDIUM, x=2.0, y=1.0)
     run.until_idle()
-    events = run.req("complete", LOW)
+    events = run.req("program_complete", LOW)
     failed = [e for e in events if e.kind == "save_failed"]
     assert failed and failed[0].level == "warning" and "refusing to overwrite" in failed[0].message
     assert lib.get("One").steps == (Goto(2.0, 1.0),)
@@ -170,13 +170,13 @@ def test_a_save_that_fails_is_reported_and_the_program_kept_in_memory(env, tmp_p
 def test_reprogramming_replaces_the_program_and_an_empty_complete_keeps_it(env):
     lib = ProgramLibrary([Program("One", (Goto(2.0, 1.0),))])
     run = Run(env, lib)
-    assert "replaced" in run.req("program", LOW, name="one")[0].message
-    run.req("complete", LOW)
+    assert "replaced" in run.req("program_record", LOW, name="one")[0].message
+    run.req("program_complete", LOW)
     assert lib.get("One").steps == (Goto(2.0, 1.0),)  # nothing recorded: kept
-    run.req("program", LOW, name="One")
+    run.req("program_record", LOW, name="One")
     run.req("goto", MEDIUM, x=1.5, y=2.0)
     run.until_idle()
-    run.req("complete", LOW, name="ONE")
+    run.req("program_complete", LOW, name="ONE")
     assert lib.get("One") == Program("One", (Goto(1.5, 2.0),), revision=2)
 
 
@@ -206,16 +206,16 @@ def test_scenario_1_in_miniature_taught_executed_waived_around_an_obstacle_resum
     around it (Turn, then Move renewals, higher priority); Program One resumes and completes,
     with the waive registered in it."""
     run = Run(env)
-    run.req("program", LOW, name="One")
+    run.req("program_record", LOW, name="One")
     for x in (2.0, 4.5):
         run.req("goto", MEDIUM, x=x, y=1.0)
         run.until_idle()
         run.step(3)
-    run.req("complete", LOW)
+    run.req("program_complete", LOW)
     assert run.ex.library.get("One").steps == (Goto(2.0, 1.0), Goto(4.5, 1.0))
     env.reset(seed=1, options={"obstacles": [{"x": 3.2, "y": 1.0, "half_x": 0.15, "half_y": 0.4}]})
     run.ex.reset()
-    run.req("execute_program", LOW, name="One")
+    run.req("program_execute", LOW, name="One")
     run.until(lambda: run.ex.stack[0].step == 1 and run.xy[0] > 2.4)
     for task, params, n in [
         ("turn", {"omega": 1.2, "duration": 0.6}, 3),
@@ -224,7 +224,7 @@ def test_scenario_1_in_miniature_taught_executed_waived_around_an_obstacle_resum
         for _ in range(n):  # the Waive, renewed every 0.4 s
             run.req(task, HIGH, **params)
             run.step(2)
-    run.until(lambda: run.ex.stack[0].task == "execute_program")  # the user stopped waiving
+    run.until(lambda: run.ex.stack[0].task == "program_execute")  # the user stopped waiving
     assert run.xy[1] > 1.5  # beside the obstacle, not in front of it
     run.until_idle()
     assert run.kinds("completed")[-1].message == "done: program 'One'"

@@ -1,0 +1,489 @@
+"""Spoken commands -> timed word symbols with pocketsphinx 5 (the maintained successor of the
+SPHINX-II of §3.1 and §4.1) and the JSGF command grammar of Tables 1–2.
+
+Set-up found by probing pocketsphinx 5.1.1 on espeak-ng audio (see bench/speech.py):
+
+- a JSGF grammar (``assets/commands.jsgf``) is the only mode that recognises these commands;
+  the pronunciations (``assets/commands.dict``) are CMUdict's plus non-rhotic (British)
+  variants of the words espeak's British voices say differently ("there" without r, "go" as
+  /gəʊ/), which helps the en-gb voices;
+- audio is resampled to 16 kHz and gets a faint noise floor (rms 30 LSB, about -61 dBFS):
+  runs of exact digital zeros break the decoder's noise and mean normalisation;
+- ``cmn``/``remove_noise`` passed to ``Decoder(...)`` are overridden by the model's
+  feat.params, so they are set on ``d.config`` and ``d.reinit_feat()`` is called. Each
+  utterance is decoded on its own (features re-initialised, batch CMN over the utterance): this
+  is deterministic and measured better than live CMN on these segments;
+- ``bestpath=False, topn=8``; ``d.seg()`` gives word frames at 100 frames/s;
+- pocketsphinx's VAD endpointer (aggressive mode 3, still right at 10 dB SNR; speech ratio 0.5
+  of a 0.3 s window, as 0.9 misses short words such as "stop") cuts a stream or a long
+  recording into utterances, pieces less than 0.4 s apart are joined, and each is decoded with
+  0.3 s of context either side.
+
+Each word's confidence combines how far its frames score below the best senones (a per-frame
+acoustic score) with how much better the grammar path explains the utterance than a free
+phone loop (a garbage model); `FusionConfig.min_word_confidence` then drops doubtful
+utterances with a visible reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cye.types import Symbol
+
+from .audio import (
+    SAMPLE_RATE,
+    AudioError,
+    StreamResampler,
+    load_wav,
+    to_int16,
+    to_model_rate,
+)
+from .grammar import GRAMMAR_PATH
+
+__all__ = [
+    "DICTIONARY_PATH",
+    "FRAME_RATE",
+    "GRAMMAR_PATH",
+    "SpeechStream",
+    "SphinxRecognizer",
+    "Utterance",
+]
+
+log = logging.getLogger(__name__)
+
+DICTIONARY_PATH = Path(str(files("cye.assets").joinpath("commands.dict")))
+#: pocketsphinx feature frames per second (``d.seg()`` frame indices).
+FRAME_RATE = 100
+_LOG_BASE = math.log(1.0001)  # pocketsphinx's log base: scores are integers in log_1.0001
+
+
+@dataclass(frozen=True, slots=True)
+class Utterance:
+    """One decoded stretch of speech: its span (s), the words recognised, the decoder's
+    acoustic evidence, and `reason` when no words came out (e.g. nothing fits the grammar)."""
+
+    start: float
+    end: float
+    words: tuple[Symbol, ...] = ()
+    text: str = ""
+    reason: str = ""
+    acoustic: float = 0.0  # the lowest word's per-frame acoustic score
+    garbage_ratio: float = math.nan
+    decode_seconds: float = 0.0
+
+
+@dataclass
+class _Config:
+    noise_floor: float = 30.0
+    vad_mode: int = 3
+    pad: float = 0.3
+    merge_gap: float = 0.4
+    max_utterance: float = 12.0
+    garbage_model: bool = True
+    cmn: str = "batch"
+    topn: int = 8
+    seed: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class SphinxRecognizer:
+    """Recognise spoken commands in WAV files, numpy arrays or a live stream (§3.1).
+
+    ``recognize(audio)`` returns `Symbol(kind="word")`s with start/end times in seconds (from
+    `t0`), confidence in [0, 1], ``source="speech"`` and params ``utterance`` (an id shared by
+    the words of one utterance), ``final`` (True on its last word) and ``acoustic`` (the word's
+    per-frame score). ``decode`` returns the `Utterance`s, with the reason when one yields
+    nothing. ``stream()`` decodes audio fed in chunks. One recogniser is not thread-safe.
+    """
+
+    def __init__(
+        self,
+        grammar: str | Path | None = None,
+        dictionary: str | Path | None = None,
+        *,
+        noise_floor: float = 30.0,
+        vad_mode: int = 3,
+        pad: float = 0.3,
+        merge_gap: float = 0.4,
+        max_utterance: float = 12.0,
+        garbage_model: bool = True,
+        garbage_gate: float | None = None,
+        cmn: str = "batch",
+        topn: int = 8,
+        seed: int = 0,
+        **decoder_options: Any,
+    ) -> None:
+        import pocketsphinx  # noqa: F401  (fail early with a clear ImportError)
+
+        if cmn not in ("batch", "live"):
+            raise ValueError(f"cmn must be 'batch' or 'live', got {cmn!r}")
+        if vad_mode not in (0, 1, 2, 3):
+            raise ValueError(f"vad_mode must be 0-3, got {vad_mode!r}")
+        for name, v in (("noise_floor", noise_floor), ("pad", pad), ("merge_gap", merge_gap)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        self.cfg = _Config(noise_floor, vad_mode, pad, merge_gap, max_utterance, garbage_model,
+                           cmn, topn, seed, dict(decoder_options))  # fmt: skip
+        self.grammar_path = Path(grammar) if grammar is not None else GRAMMAR_PATH
+        self.dictionary_path = Path(dictionary) if dictionary is not None else DICTIONARY_PATH
+        try:
+            self.grammar = self.grammar_path.read_text(encoding="utf-8")
+        except OSError as err:
+            raise ValueError(f"cannot read the grammar {self.grammar_path}: {err}") from None
+        if not self.dictionary_path.is_file():
+            raise ValueError(f"no pronunciation dictionary at {self.dictionary_path}")
+        self.vocabulary = frozenset(
+            line.split()[0].split("(")[0]
+            for line in self.dictionary_path.read_text(encoding="utf-8").splitlines()
+            if line.strip()
+        )
+        self._decoder = self._make_decoder()
+        self._garbage = self._make_garbage() if garbage_model else None
+        self._next_utterance = 0
+        self.garbage_gate = GARBAGE_GATE if garbage_gate is None else float(garbage_gate)
+
+    # ---------------------------------------------------------------- decoders
+
+    def _make_decoder(self) -> Any:
+        import pocketsphinx as ps
+
+        opts = dict(lm=None, dict=str(self.dictionary_path), loglevel="FATAL",
+                    bestpath=False, topn=self.cfg.topn)  # fmt: skip
+        opts.update(self.cfg.extra)
+        try:
+            d = ps.Decoder(**opts)
+            d.add_jsgf_string("commands", self.grammar)
+        except (RuntimeError, ValueError) as err:
+            raise ValueError(
+                f"pocketsphinx rejected the grammar {self.grammar_path} or dictionary "
+                f"{self.dictionary_path} (is every grammar word in the dictionary?): {err}"
+            ) from None
+        d.activate_search("commands")
+        # Decoder(cmn=..., remove_noise=...) is overridden by the model's feat.params
+        d.config["cmn"] = self.cfg.cmn
+        d.config["remove_noise"] = True
+        d.reinit_feat()
+        return d
+
+    def _make_garbage(self) -> Any:
+        import pocketsphinx as ps
+
+        d = ps.Decoder(
+            lm=None,
+            dict=str(self.dictionary_path),
+            allphone=ps.get_model_path("en-us/en-us-phone.lm.bin"),
+            loglevel="FATAL",
+            bestpath=False,
+            topn=self.cfg.topn,
+        )
+        d.config["cmn"] = self.cfg.cmn
+        d.reinit_feat()
+        return d
+
+    # ---------------------------------------------------------------- input
+
+    def _noise(self, start: int, n: int) -> np.ndarray:
+        """The noise floor for samples [start, start + n) of a signal: a function of the
+        absolute sample index, so a stream fed in any chunks gets the same as a whole file."""
+        if self.cfg.noise_floor <= 0 or n <= 0:
+            return np.zeros(n)
+        out = np.empty(n)
+        block = SAMPLE_RATE
+        i = start
+        while i < start + n:
+            b = i // block
+            rng = np.random.default_rng([self.cfg.seed, b])
+            noise = rng.normal(0.0, self.cfg.noise_floor, block)
+            a = i - b * block
+            k = min(block - a, start + n - i)
+            out[i - start : i - start + k] = noise[a : a + k]
+            i += k
+        return out
+
+    def _with_floor(self, x: np.ndarray, start: int) -> np.ndarray:
+        y = x.astype(np.float64) + self._noise(start, len(x))
+        return np.clip(np.round(y), -32768, 32767).astype(np.int16)
+
+    def prepare(self, audio: Any, sample_rate: int | None = None) -> np.ndarray:
+        """16 kHz mono int16 samples from a WAV path or bytes, a numpy array (give
+        `sample_rate`), or an object with ``samples`` and ``sample_rate`` (e.g. `Speech`)."""
+        if isinstance(audio, str | Path | bytes | bytearray):
+            data, rate = load_wav(audio)
+            if sample_rate is not None and int(sample_rate) != rate:
+                raise AudioError(
+                    f"the WAV file says {rate} Hz but sample_rate={sample_rate} was given"
+                )
+        elif hasattr(audio, "samples") and hasattr(audio, "sample_rate"):
+            data, rate = np.asarray(audio.samples), audio.sample_rate
+        elif isinstance(audio, np.ndarray | list | tuple):
+            if sample_rate is None:
+                raise AudioError("give sample_rate= (Hz) with a numpy array of samples")
+            data, rate = np.asarray(audio), sample_rate
+        else:
+            raise AudioError(f"cannot decode audio of type {type(audio).__name__}")
+        return to_model_rate(data, rate)
+
+    # ---------------------------------------------------------------- decoding
+
+    def decode(
+        self,
+        audio: Any,
+        sample_rate: int | None = None,
+        *,
+        t0: float = 0.0,
+        segment: bool = True,
+    ) -> list[Utterance]:
+        """Decode audio into utterances (segmented by the VAD endpointer unless `segment` is
+        False, which decodes it all as one). Raises AudioError for unusable input."""
+        x = self.prepare(audio, sample_rate)
+        if x.size == 0:
+            return []
+        x = self._with_floor(x, 0)
+        if not segment:
+            return [self._decode_segment(x, t0)]
+        out = []
+        for s, e in self._segments(x):
+            a = max(0, int((s - self.cfg.pad) * SAMPLE_RATE))
+            b = min(len(x), int(math.ceil((e + self.cfg.pad) * SAMPLE_RATE)))
+            out.append(self._decode_segment(x[a:b], t0 + a / SAMPLE_RATE))
+        return out
+
+    def recognize(
+        self,
+        audio: Any,
+        sample_rate: int | None = None,
+        *,
+        t0: float = 0.0,
+        segment: bool = True,
+    ) -> list[Symbol]:
+        """The word symbols of `decode`, in time order."""
+        return [w for u in self.decode(audio, sample_rate, t0=t0, segment=segment)
+                for w in u.words]  # fmt: skip
+
+    def stream(self, sample_rate: int = SAMPLE_RATE, t0: float = 0.0) -> SpeechStream:
+        """A live stream: `SpeechStream.feed` chunks of audio at `sample_rate`, get words as
+        each utterance ends; `SpeechStream.close` at the end."""
+        return SpeechStream(self, sample_rate, t0)
+
+    def _endpointer(self) -> Any:
+        import pocketsphinx as ps
+
+        return ps.Endpointer(
+            window=0.3, ratio=0.5, vad_mode=self.cfg.vad_mode, sample_rate=SAMPLE_RATE
+        )
+
+    def _segments(self, x: np.ndarray) -> list[tuple[float, float]]:
+        ep = self._endpointer()
+        raw = x.tobytes()
+        fb = ep.frame_bytes
+        segs = []
+        for i in range(0, len(raw), fb):
+            frame = raw[i : i + fb]
+            speech = ep.process(frame) if len(frame) == fb else ep.end_stream(frame)
+            if speech is not None and not ep.in_speech:
+                segs.append((ep.speech_start, ep.speech_end))
+        if ep.in_speech:  # the audio ended inside speech
+            segs.append((ep.speech_start, len(x) / SAMPLE_RATE))
+        merged: list[tuple[float, float]] = []
+        for s, e in segs:
+            if merged and s - merged[-1][1] < self.cfg.merge_gap:
+                merged[-1] = (merged[-1][0], e)
+            else:
+                merged.append((s, e))
+        return merged
+
+    def _run(self, d: Any, x: np.ndarray) -> Any:
+        d.reinit_feat()
+        d.start_utt()
+        d.process_raw(x.tobytes(), full_utt=True)
+        d.end_utt()
+        return d.hyp()
+
+    def _decode_segment(self, x: np.ndarray, t0: float) -> Utterance:
+        import time
+
+        t_start = time.perf_counter()
+        dur = len(x) / SAMPLE_RATE
+        end = t0 + dur
+        if dur > self.cfg.max_utterance:
+            return Utterance(t0, end, reason=f"{dur:.1f} s of continuous sound is too long for "
+                             f"one command (max {self.cfg.max_utterance:.1f} s)")  # fmt: skip
+        if dur < 0.1:
+            return Utterance(t0, end, reason="too short for a word")
+        d = self._decoder
+        hyp = self._run(d, x)
+        if hyp is None or not hyp.hypstr:
+            return Utterance(t0, end, reason="no command of the grammar fits the sound",
+                             decode_seconds=time.perf_counter() - t_start)  # fmt: skip
+        segs = [s for s in d.seg() or [] if _is_word(s.word)]
+        n_frames = max(1, d.n_frames() if hasattr(d, "n_frames") else int(dur * FRAME_RATE))
+        ac = [
+            math.log(max(s.ascore, 1e-300)) / _LOG_BASE / max(1, s.end_frame - s.start_frame + 1)
+            for s in segs
+        ]
+        # the phone loop (2x the grammar's cost) only for utterances that score doubtfully
+        ratio: float | None = None
+        if self._garbage is not None and ac and min(ac) <= self.garbage_gate:
+            g = self._run(self._garbage, x)
+            if g is not None and hyp.score > 0 and g.score > 0:
+                ratio = (math.log(hyp.score) - math.log(g.score)) / _LOG_BASE / n_frames
+        uid = self._next_utterance
+        self._next_utterance += 1
+        words = []
+        for k, (s, per_frame) in enumerate(zip(segs, ac, strict=True)):
+            params: dict[str, Any] = {"utterance": uid, "final": k == len(segs) - 1,
+                                      "acoustic": round(per_frame, 2)}  # fmt: skip
+            if ratio is not None:
+                params["garbage_ratio"] = round(ratio, 2)
+            words.append(
+                Symbol(
+                    kind="word",
+                    name=s.word.split("(")[0],
+                    start=t0 + s.start_frame / FRAME_RATE,
+                    end=t0 + (s.end_frame + 1) / FRAME_RATE,
+                    confidence=confidence(per_frame, ratio),
+                    source="speech",
+                    params=params,
+                )
+            )
+        text = " ".join(w.name for w in words)
+        return Utterance(
+            start=t0,
+            end=end,
+            words=tuple(words),
+            text=text,
+            acoustic=min(ac) if ac else 0.0,
+            garbage_ratio=ratio if ratio is not None else math.nan,
+            decode_seconds=time.perf_counter() - t_start,
+        )
+
+
+#: Calibration of `confidence` on bench/speech.py's espeak-ng voices (clean to 10 dB SNR) and
+#: out-of-grammar sentences: the per-frame acoustic score (log_1.0001 units below the best
+#: senones) at which a word is 50 % likely right and its spread; the same for the per-frame
+#: grammar-vs-phone-loop ratio, computed only when some word scores under GARBAGE_GATE. With
+#: FusionConfig's 0.5 threshold this rejected ~2 % of right utterances and ~80 % of the
+#: out-of-grammar ones (fusion rejects more: bare deictics, no gesture).
+ACOUSTIC_MID, ACOUSTIC_SCALE = -65.0, 8.0
+GARBAGE_MID, GARBAGE_SCALE = -5.0, 1.5
+GARBAGE_GATE = -40.0
+
+
+def confidence(acoustic: float, garbage_ratio: float | None = None) -> float:
+    """A word's confidence in [0, 1] from its per-frame acoustic score and, if computed, the
+    utterance's grammar-vs-phone-loop score ratio per frame (both log_1.0001 units)."""
+    c = 1.0 / (1.0 + math.exp(-(acoustic - ACOUSTIC_MID) / ACOUSTIC_SCALE))
+    if garbage_ratio is not None and math.isfinite(garbage_ratio):
+        c *= 1.0 / (1.0 + math.exp(-(garbage_ratio - GARBAGE_MID) / GARBAGE_SCALE))
+    return float(min(1.0, max(0.0, c)))
+
+
+def _is_word(w: str) -> bool:
+    return bool(w) and w[0] not in "<[(" and w != "(NULL)"
+
+
+class SpeechStream:
+    """Audio fed in chunks -> words, utterance by utterance (VAD endpointer, then the same
+    decoding as `SphinxRecognizer.decode`; the noise floor and resampling do not depend on
+    how the audio is chunked, so a stream gives the words of the whole file)."""
+
+    def __init__(self, rec: SphinxRecognizer, sample_rate: int, t0: float) -> None:
+        self.rec = rec
+        self.t0 = float(t0)
+        self._res = StreamResampler(sample_rate)
+        self._ep = rec._endpointer()
+        self._fs = self._ep.frame_bytes // 2  # samples per VAD frame
+        self._buf = np.zeros(0, dtype=np.int16)  # 16 kHz samples from _base on
+        self._base = 0  # absolute index of _buf[0]
+        self._fed = 0  # samples given to the endpointer
+        self._todo: list[tuple[float, float]] = []  # finished segments awaiting post-roll
+        self.utterances: list[Utterance] = []
+        self.closed = False
+
+    def feed(self, chunk: Any) -> list[Symbol]:
+        """Add audio (numpy samples at the stream's rate, or raw int16 bytes); return the
+        words of every utterance that ended."""
+        if self.closed:
+            raise RuntimeError("the stream is closed")
+        if isinstance(chunk, bytes | bytearray):
+            if len(chunk) % 2:
+                raise AudioError("raw audio bytes must be whole 16-bit samples")
+            chunk = np.frombuffer(bytes(chunk), dtype=np.int16)
+        return self._take(self._res.feed(to_int16(np.asarray(chunk))), final=False)
+
+    def close(self) -> list[Symbol]:
+        """End of stream: decode what is left (an utterance still in progress included)."""
+        if self.closed:
+            return []
+        out = self._take(self._res.flush(), final=True)
+        self.closed = True
+        return out
+
+    def _add_segment(self, s: float, e: float) -> None:
+        if self._todo and s - self._todo[-1][1] < self.rec.cfg.merge_gap:
+            self._todo[-1] = (self._todo[-1][0], e)
+        else:
+            self._todo.append((s, e))
+
+    def _take(self, y: np.ndarray, final: bool) -> list[Symbol]:
+        rec = self.rec
+        start = self._base + len(self._buf)
+        self._buf = np.concatenate([self._buf, rec._with_floor(y, start)])
+        ep = self._ep
+        raw_end = self._base + len(self._buf)
+        while self._fed + self._fs <= raw_end or (final and self._fed < raw_end):
+            a = self._fed - self._base
+            frame = self._buf[a : a + self._fs].tobytes()
+            speech = ep.process(frame) if len(frame) == ep.frame_bytes else ep.end_stream(frame)
+            self._fed += min(self._fs, raw_end - self._fed)
+            if speech is not None and not ep.in_speech:
+                self._add_segment(ep.speech_start, ep.speech_end)
+        if final and ep.in_speech:
+            self._add_segment(ep.speech_start, raw_end / SAMPLE_RATE)
+        words: list[Symbol] = []
+        pad = rec.cfg.pad
+        wait = max(pad, rec.cfg.merge_gap)
+        while self._todo:
+            s, e = self._todo[0]
+            b = int(math.ceil((e + pad) * SAMPLE_RATE))
+            if not final and (
+                (e + wait) * SAMPLE_RATE > raw_end
+                or (ep.in_speech and ep.speech_start - e < rec.cfg.merge_gap)
+                or len(self._todo) > 1 and self._todo[1][0] - e < rec.cfg.merge_gap
+            ):
+                break  # wait for the post-roll, or for the next piece to join
+            self._todo.pop(0)
+            a = max(self._base, int((s - pad) * SAMPLE_RATE))
+            seg = self._buf[a - self._base : min(b, raw_end) - self._base]
+            u = rec._decode_segment(seg, self.t0 + a / SAMPLE_RATE)
+            self.utterances.append(u)
+            words.extend(u.words)
+        # keep enough history for the next segment's pre-roll and the longest utterance
+        keep_from = self._fed - int((rec.cfg.max_utterance + 2 * pad + 1) * SAMPLE_RATE)
+        if self._todo:
+            keep_from = min(keep_from, int((self._todo[0][0] - pad) * SAMPLE_RATE))
+        if ep.in_speech:
+            keep_from = min(keep_from, int((ep.speech_start - pad) * SAMPLE_RATE))
+        if keep_from > self._base:
+            self._buf = self._buf[keep_from - self._base :]
+            self._base = keep_from
+        return words
+
+
+def pronunciations(words: Sequence[str], dictionary: str | Path = DICTIONARY_PATH) -> dict:
+    """The pronunciations the dictionary gives each of `words` (missing words map to [])."""
+    table: dict[str, list[str]] = {w: [] for w in words}
+    for line in Path(dictionary).read_text(encoding="utf-8").splitlines():
+        parts = line.split()
+        if parts and parts[0].split("(")[0] in table:
+            table[parts[0].split("(")[0]].append(" ".join(parts[1:]))
+    return table

@@ -1,0 +1,370 @@
+"""Fusion of timed words and gestures into task requests (Table 2, §4.1 scenarios)."""
+
+import math
+
+import pytest
+
+from cye.intention.fusion import FusionConfig, FusionEngine, Window, fuse, requests
+from cye.intention.semantics import load_semantics, to_primitive
+from cye.recognition.speech import TextRecognizer
+from cye.types import AreaCoverage, Goto, Move, Pose, Stop, Symbol, Vacuum
+
+POSE = Pose(0.0, 0.0, 0.0)
+TEXT = TextRecognizer()
+
+
+def say(text, t0=0.0):
+    return TEXT.recognize(text, t0=t0)
+
+
+def point(t, x=1.0, y=2.0, hand="right", d=0.4):
+    return Symbol("gesture", "point", t, t + d, 1.0, hand, {"x": x, "y": y})
+
+
+def gesture(name, t, hand="right", d=0.4, **params):
+    return Symbol("gesture", name, t, t + d, 1.0, hand, params)
+
+
+def tasks(symbols, **kw):
+    pose = kw.pop("pose", POSE)
+    cfg = FusionConfig(**kw) if kw else None
+    return requests(fuse(symbols, config=cfg, pose=pose))
+
+
+def kinds(events):
+    return [e.kind for e in events]
+
+
+@pytest.fixture(scope="module")
+def sem():
+    return load_semantics()
+
+
+# ------------------------------------------------------------------ Table 2, row by row
+
+
+def test_go_there_with_point_is_goto(sem):
+    """§3.1: 'Go There' to the 'Yellow Robot' with a Point (scenario 1 of §4.1)."""
+    words = say("yellow robot go there")
+    there = words[-1]
+    (r,) = tasks(words + [point(there.start + 0.1, 2.5, 3.0)])
+    assert r.task == "goto" and to_primitive(r) == Goto(2.5, 3.0)
+    assert r.priority == sem.priority("goto")
+    assert {s.name for s in r.sources} == {"yellow", "robot", "go", "there", "point"}
+
+
+@pytest.mark.parametrize("deictic", ["this", "that", "there", "here"])
+@pytest.mark.parametrize("verb", ["go", "go to", "goto"])
+def test_every_deictic_binds(verb, deictic):
+    (r,) = tasks(say(f"{verb} {deictic}") + [point(0.2, 4.0, 1.0)])
+    assert to_primitive(r) == Goto(4.0, 1.0)
+
+
+def test_stop_by_voice_and_by_two_fists(sem):
+    (r,) = tasks(say("stop"))
+    assert to_primitive(r) == Stop() and r.priority == sem.priority("stop")
+    (r,) = tasks([gesture("grasp", 1.0, "left"), gesture("grasp", 1.3, "right")])
+    assert r.task == "stop" and len(r.sources) == 2
+    (r,) = tasks([gesture("grasp", 1.0, "both")])  # one two-handed symbol
+    assert r.task == "stop"
+
+
+def test_one_fist_or_fists_too_far_apart_is_rejected():
+    ev = fuse([gesture("grasp", 1.0, "left")])
+    assert kinds(ev) == ["rejected"] and "both hands" in ev[0].reason
+    ev = fuse([gesture("grasp", 1.0, "left"), gesture("grasp", 3.0, "right")])
+    assert kinds(ev) == ["rejected", "rejected"]
+    assert requests(ev) == []
+    # two fists of the same hand are not two hands
+    assert tasks([gesture("grasp", 1.0, "left"), gesture("grasp", 1.1, "left")]) == []
+
+
+@pytest.mark.parametrize(
+    "text,v_sign,direction",
+    [("go forward", 1, 0.0), ("move back", -1, 0.0), ("go backward", -1, 0.0),
+     ("move left", 1, math.pi / 2), ("go right", 1, -math.pi / 2)],  # fmt: skip
+)
+def test_go_or_move_with_direction(sem, text, v_sign, direction):
+    (r,) = tasks(say(text))
+    m = to_primitive(r)
+    assert isinstance(m, Move)
+    assert m.v == pytest.approx(v_sign * sem.defaults["move_speed"])
+    assert m.direction == pytest.approx(direction)
+    assert r.priority == sem.priority("move") > sem.priority("goto")
+
+
+def test_waive_alone_is_move_in_robot_frame():
+    w = gesture("waive", 1.0, direction=1.0, speed=0.4)
+    (r,) = tasks([w], pose=Pose(0, 0, 0.7))
+    m = to_primitive(r)
+    assert m.v == pytest.approx(0.4) and m.direction == pytest.approx(0.3)
+
+
+def test_waive_behind_the_robot_backs_up():
+    w = gesture("waive", 1.0, direction=math.pi, speed=0.4)  # robot faces +x, waive toward -x
+    (r,) = tasks([w], pose=Pose(0, 0, 0.0))
+    assert r.params["v"] == pytest.approx(-0.4) and abs(r.params["direction"]) < 1e-9
+    (r,) = tasks([w], pose=Pose(0, 0, 0.0), reverse_behind=False)
+    assert r.params["v"] == pytest.approx(0.4) and abs(r.params["direction"]) == pytest.approx(
+        math.pi
+    )
+
+
+def test_waive_speed_is_clipped_to_the_robot(sem):
+    (r,) = tasks([gesture("waive", 0.0, direction=0.0, speed=3.0)])
+    assert r.params["v"] == pytest.approx(sem.limits["max_speed"])
+
+
+def test_waive_without_pose_is_rejected_not_guessed():
+    ev = FusionEngine().process([gesture("waive", 0.0, direction=0.5, speed=0.3)])
+    assert kinds(ev) == ["rejected"] and "pose" in ev[0].reason
+
+
+def test_go_plus_waive_merges_into_the_waive_move():
+    ev = fuse(say("go") + [gesture("waive", 0.1, direction=0.0, speed=0.3)], pose=POSE)
+    assert kinds(ev) == ["task", "merged"]
+    assert ev[1].request is ev[0].request and ev[1].entry == "move.go_waive"
+
+
+def test_bare_go_without_waive_is_rejected():
+    ev = fuse(say("go"), pose=POSE)
+    assert kinds(ev) == ["rejected"] and "waive" in ev[0].reason
+
+
+def test_go_home_vacuum_turn(sem):
+    assert [r.task for r in tasks(say("go home"))] == ["gohome"]
+    assert to_primitive(tasks(say("vacuum on"))[0]) == Vacuum(True)
+    assert to_primitive(tasks(say("vacuum off"))[0]) == Vacuum(False)
+    left, right, plain = (tasks(say(t))[0] for t in ("turn left", "turn right", "turn"))
+    assert left.params["omega"] > 0 > right.params["omega"]
+    assert plain.params["omega"] == left.params["omega"]
+    assert left.priority == sem.priority("turn")
+
+
+def test_cover_area_with_two_hands():
+    """Scenario 2 of §4.1: one two-handed gesture, each hand points at a corner."""
+    syms = say("cover area", t0=1.0) + [point(1.1, 3.0, 1.0, "right"), point(1.1, 1.0, 2.5, "left")]
+    (r,) = tasks(syms)
+    assert to_primitive(r) == AreaCoverage(1.0, 2.5, 3.0, 1.0)  # same time: left hand is P0
+
+
+def test_cover_area_with_points_in_sequence():
+    syms = say("cover area", t0=1.0) + [point(1.5, 1.0, 1.0), point(2.8, 2.0, 3.0)]
+    (r,) = tasks(syms)
+    assert to_primitive(r) == AreaCoverage(1.0, 1.0, 2.0, 3.0)
+    syms = [point(0.0, 1.0, 1.0), point(0.8, 2.0, 3.0)] + say("cover area", t0=1.5)
+    assert to_primitive(tasks(syms)[0]) == AreaCoverage(1.0, 1.0, 2.0, 3.0)
+
+
+def test_cover_area_needs_two_points_and_a_real_rectangle():
+    ev = fuse(say("cover area") + [point(0.1)])
+    assert kinds(ev) == ["rejected", "rejected"]  # the command, then its lone Point
+    assert "a point" in ev[0].reason and "no command used it" in ev[1].reason
+    ev = fuse(say("cover area") + [point(0.1, 1, 1, "left"), point(0.1, 1.02, 3, "right")])
+    assert kinds(ev) == ["rejected"] and "minimum side" in ev[0].reason
+
+
+def test_program_commands():
+    assert [(r.task, dict(r.params)) for r in tasks(
+        say("program one") + say("complete", t0=5) + say("execute program one", t0=9)
+        + say("complete two", t0=14))] == [  # fmt: skip
+        ("program_record", {"name": "one"}),
+        ("program_complete", {}),
+        ("program_execute", {"name": "one"}),
+        ("program_complete", {"name": "two"}),
+    ]
+
+
+@pytest.mark.parametrize("address", ["", "yellow robot ", "robot ", "cye ", "yellow cye "])
+def test_addressing_is_optional(address):
+    assert [r.task for r in tasks(say(address + "go home"))] == ["gohome"]
+
+
+def test_commands_for_the_other_robot_are_rejected():
+    ev = fuse(say("green robot go home"))
+    assert kinds(ev) == ["rejected"] and "another robot" in ev[0].reason
+    assert requests(fuse(say("green robot stop"))) == []
+
+
+# ------------------------------------------------------------------ timing windows
+
+
+@pytest.mark.parametrize(
+    "dt,ok",
+    [(-0.95, True), (-1.2, True), (-3.9, True), (-4.5, False), (0.0, True), (0.45, True),
+     (0.6, False)],  # fmt: skip
+)
+def test_deictic_window(dt, ok):
+    """Point from 1.0 s before to 0.5 s after the word binds; a Point leading by up to 4 s too.
+    dt < 0: the (0.1 s) Point ends -dt before "there" starts; dt >= 0: it starts dt after
+    "there" ends."""
+    words = say("go there", t0=10.0)
+    there = words[-1]
+    if dt < 0:
+        p = point(there.start + dt - 0.1, d=0.1)
+    else:
+        p = point(there.end + dt, d=0.1)
+    got = tasks(words + [p])
+    assert bool(got) == ok
+
+
+def test_nearest_point_wins_and_each_point_is_used_once():
+    words = say("go there", t0=10.0)
+    t = words[-1].start
+    (r,) = tasks(words + [point(t - 0.9, 1, 1), point(t + 0.1, 2, 2), point(t - 2.5, 3, 3)])
+    assert (r.params["x"], r.params["y"]) == (2, 2)
+    # within the window beats a leading one even if the leading one came first
+    (r,) = tasks(words + [point(t - 3.0, 3, 3), point(t + 0.3, 4, 4)])
+    assert r.params["x"] == 4
+    # two deictics, two points: each gets one
+    syms = say("go there", t0=0.0) + say("go there", t0=3.0) + [point(0.4, 1, 1), point(3.4, 2, 2)]
+    assert [r.params["x"] for r in tasks(syms)] == [1, 2]
+
+
+def test_window_is_a_parameter():
+    words = say("go there", t0=10.0)
+    p = point(words[-1].end + 1.0)
+    assert tasks(words + [p]) == []
+    cfg = FusionConfig(deictic=Window(before=1.0, after=1.5, lead=4.0))
+    assert len(requests(fuse(words + [p], config=cfg))) == 1
+    with pytest.raises(ValueError):
+        Window(before=-1.0)
+    with pytest.raises(ValueError):
+        FusionConfig(together=float("nan"))
+
+
+def test_point_without_command_is_dropped_with_reason():
+    ev = fuse([point(1.0)])
+    assert kinds(ev) == ["rejected"] and "no command used it" in ev[0].reason
+
+
+def test_deictic_waits_until_its_window_closes():
+    eng = FusionEngine(pose=POSE)
+    out = []
+    for w in say("go there", t0=0.0):
+        out += eng.push(w)
+    assert out == []  # waiting for a Point
+    assert eng.advance(0.8) == []
+    late = eng.push(point(1.05))  # within 0.5 s after "there" (ends at 0.65)
+    assert late == []
+    ev = eng.advance(1.3)
+    assert [r.task for r in requests(ev)] == ["goto"]
+    # and one that never gets its Point is dropped when the window closes
+    for w in say("go there", t0=5.0):
+        eng.push(w)
+    ev = eng.advance(6.3)
+    assert kinds(ev) == ["rejected"] and "point" in ev[0].reason
+
+
+def test_late_gestures_with_latency():
+    """Speech reaches fusion after its utterance ends; a Point may reach it late too."""
+    eng = FusionEngine(config=FusionConfig(latency=1.0), pose=POSE)
+    for w in say("go there", t0=0.0):
+        eng.push(w)
+    assert eng.advance(1.4) == []  # would have closed at 1.15 without latency
+    assert eng.push(point(0.5)) == []  # arrives late, timed inside the window
+    assert eng.advance(2.1) == []  # closes at 0.65 + 0.5 + 1.0
+    assert [r.task for r in requests(eng.advance(2.2))] == ["goto"]
+
+
+def test_stop_is_not_delayed():
+    eng = FusionEngine(pose=POSE)
+    (w,) = say("stop", t0=2.0)
+    ev = eng.push(Symbol("word", "stop", w.start, w.end, 1.0, "text", {}))  # no 'final' flag
+    assert [r.task for r in requests(ev)] == ["stop"]
+
+
+# ------------------------------------------------------------------ conflicts and bad input
+
+
+def test_stop_cancels_pending_commands_and_holds():
+    ev = fuse(say("go there", t0=0.0) + say("stop", t0=0.8))
+    assert kinds(ev) == ["task", "rejected"] and "cancelled by Stop" in ev[1].reason
+    ev = fuse(say("stop") + [gesture("waive", 0.5, direction=0.0, speed=0.3)], pose=POSE)
+    assert kinds(ev) == ["task", "rejected"] and "suppressed by Stop" in ev[1].reason
+    ev = fuse(say("stop") + [gesture("waive", 2.0, direction=0.0, speed=0.3)], pose=POSE)
+    assert kinds(ev) == ["task", "task"]
+
+
+def test_two_commands_in_one_utterance():
+    assert [r.task for r in tasks(say("vacuum on go home"))] == ["vacuum", "gohome"]
+
+
+def test_unknown_and_unparsable_words_reject_the_utterance():
+    for text, why in [("go banana", "unknown word"), ("home go", "no command"),
+                      ("left", "no command"), ("robot", "addressing only")]:  # fmt: skip
+        ev = fuse(say(text))
+        assert ev and set(kinds(ev)) == {"rejected"}, text
+        assert why in ev[0].reason, (text, ev[0].reason)
+    # a Stop is obeyed even in a garbled utterance
+    ev = fuse(TEXT.recognize("stop banana") + [])
+    assert "stop" in [r.task for r in requests(ev)]
+
+
+def test_low_confidence_words_reject_the_utterance():
+    words = [Symbol("word", w.name, w.start, w.end, 0.2, "speech", w.params)
+             for w in say("go home")]  # fmt: skip
+    ev = fuse(words)
+    assert kinds(ev) == ["rejected"] and "low confidence" in ev[0].reason
+    assert len(requests(fuse(words, config=FusionConfig(min_word_confidence=0.1)))) == 1
+
+
+def test_bad_gestures_are_rejected_or_ignored():
+    bad = [
+        gesture("point", 0.0, x=float("nan"), y=1.0),
+        gesture("point", 0.0, x="left", y=1.0),
+        gesture("point", 0.0),
+        gesture("waive", 0.0, direction=0.0, speed=-1.0),
+        gesture("waive", 0.0, direction=0.0),
+    ]
+    for g in bad:
+        ev = fuse([g], pose=POSE)
+        assert kinds(ev) == ["rejected"], g
+    for name in ("open", "turn", "power_grasp", "precision_grasp", "thumbs_up"):
+        ev = fuse([gesture(name, 0.0)])
+        assert kinds(ev) == ["ignored"], name
+    ev = FusionEngine().push("not a symbol")  # type: ignore[arg-type]
+    assert kinds(ev) == ["rejected"]
+
+
+def test_low_confidence_gestures():
+    g = Symbol("gesture", "waive", 0, 0.4, 0.1, "right", {"direction": 0.0, "speed": 0.3})
+    ev = fuse([g], config=FusionConfig(min_gesture_confidence=0.5), pose=POSE)
+    assert kinds(ev) == ["rejected"] and "low confidence" in ev[0].reason
+
+
+def test_case_and_punctuation_of_words_do_not_matter():
+    words = TEXT.recognize("Yellow Robot, GO HOME!")
+    assert [r.task for r in tasks(words)] == ["gohome"]
+
+
+def test_incremental_equals_batch():
+    syms = (say("yellow robot go there", t0=0.0) + [point(1.0, 2, 3)]
+            + say("vacuum on", t0=3.0) + [gesture("waive", 5.0, direction=0.3, speed=0.2)]
+            + say("cover area", t0=7.0) + [point(7.2, 1, 1, "left"), point(7.2, 3, 3, "right")]
+            + say("stop", t0=10.0))  # fmt: skip
+    batch = requests(fuse(syms, pose=POSE))
+    eng = FusionEngine(pose=POSE)
+    live = []
+    for s in sorted(syms, key=lambda s: s.start):
+        live += requests(eng.advance(s.start))
+        live += requests(eng.push(s))
+    live += requests(eng.flush())
+    assert [(r.task, dict(r.params)) for r in live] == [(r.task, dict(r.params)) for r in batch]
+    assert [r.task for r in batch] == ["goto", "vacuum", "move", "area_coverage", "stop"]
+    assert all(b.time >= a.time for a, b in zip(batch, batch[1:], strict=False))
+
+
+def test_overlapping_utterances_from_two_backends_stay_apart():
+    typed = TEXT.recognize("go home", times=[(1.0, 1.3), (1.6, 1.9)])
+    spoken = [Symbol("word", w, s, e, 0.9, "speech", {"utterance": 7, "final": f})
+              for w, s, e, f in [("vacuum", 1.2, 1.5, False), ("on", 1.7, 2.0, True)]]  # fmt: skip
+    assert sorted(r.task for r in tasks(typed + spoken)) == ["gohome", "vacuum"]
+
+
+def test_a_gesture_of_no_known_hand_is_not_two_fists():
+    g = Symbol("gesture", "grasp", 0.0, 0.4, 1.0, "speech", {})
+    assert tasks([g]) == []
+    eng = FusionEngine(pose=POSE)
+    assert requests(eng.process(say("go home"))) and eng.now < math.inf  # usable after flush
+    assert [r.task for r in requests(eng.process(say("stop", t0=eng.now + 1)))] == ["stop"]

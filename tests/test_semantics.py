@@ -1,0 +1,159 @@
+"""The semantics database (Table 2) as data: loads, matches the paper, rejects bad files."""
+
+import copy
+import json
+
+import pytest
+
+from cye.intention.semantics import (
+    DEFAULT_PATH,
+    PROGRAM_TASKS,
+    SemanticsError,
+    load_semantics,
+    to_primitive,
+)
+from cye.types import Goto, Move, Stop, TaskRequest, Turn
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return json.loads(DEFAULT_PATH.read_text())
+
+
+@pytest.fixture(scope="module")
+def sem():
+    return load_semantics()
+
+
+def test_default_table_has_every_row_of_table2(sem):
+    tasks = {e.task for e in sem.entries}
+    assert tasks == {"stop", "goto", "move", "gohome", "vacuum", "turn", "area_coverage",
+                     *PROGRAM_TASKS}  # fmt: skip
+    ids = {e.id for e in sem.entries}
+    assert {"stop.speech", "stop.fists", "goto.deictic", "move.direction", "move.waive",
+            "move.go_waive", "gohome", "vacuum", "turn", "turn.side", "area_coverage",
+            "program.record", "program.complete", "program.execute"} == ids  # fmt: skip
+    assert all(e.table2 for e in sem.entries)
+
+
+def test_priorities_follow_design_note(sem):
+    """Stop >> Move/Turn > Goto/GoHome/AreaCoverage/Vacuum > programs (DESIGN.md, §3.2)."""
+    p = {t: sem.priority(t) for t in {e.task for e in sem.entries}}
+    assert p["stop"] > max(v for k, v in p.items() if k != "stop")
+    assert p["move"] == p["turn"] > max(p["goto"], p["gohome"], p["area_coverage"], p["vacuum"])
+    assert min(p["goto"], p["gohome"], p["area_coverage"], p["vacuum"]) > max(
+        p[t] for t in PROGRAM_TASKS
+    )
+    assert all(isinstance(v, int) for v in p.values())
+
+
+def test_bindings_evaluate(sem):
+    e = sem.entry("move.direction")
+    back = sem.evaluate(e, {"direction": sem.classes["direction"]["back"]}, {})
+    assert back == {"v": -sem.defaults["move_speed"], "direction": 0.0,
+                    "duration": sem.defaults["move_duration"]}  # fmt: skip
+    e = sem.entry("turn.side")
+    assert sem.evaluate(e, {"side": sem.classes["side"]["right"]}, {})["omega"] < 0
+    e = sem.entry("goto.deictic")
+    assert sem.evaluate(e, {}, {"P": {"x": 1.5, "y": 2.0}}) == {"x": 1.5, "y": 2.0}
+    # optional slot left empty: the parameter is omitted
+    assert sem.evaluate(sem.entry("program.complete"), {}, {}) == {}
+
+
+def test_to_primitive():
+    assert to_primitive(TaskRequest("goto", {"x": 1.0, "y": 2.0}, 30, 0.0)) == Goto(1.0, 2.0)
+    assert to_primitive(TaskRequest("stop", {}, 100, 0.0)) == Stop()
+    assert to_primitive(TaskRequest("move", {"v": 0.2, "direction": 0.1}, 50, 0.0)) == Move(
+        0.2, 0.1
+    )
+    assert to_primitive(TaskRequest("turn", {"omega": 0.5}, 50, 0.0)) == Turn(0.5)
+    assert to_primitive(TaskRequest("program_execute", {"name": "one"}, 10, 0.0)) is None
+    with pytest.raises(ValueError):
+        to_primitive(TaskRequest("goto", {"x": float("nan"), "y": 0.0}, 30, 0.0))
+
+
+def test_vocabulary_covers_table1_words(sem):
+    table1 = {"go", "move", "goto", "stop", "turn", "forward", "backward", "right", "left",
+              "this", "that", "there", "yellow", "green", "robot", "cye", "one", "two", "three",
+              "vacuum", "on", "off", "program", "execute", "complete"}  # fmt: skip
+    assert table1 <= sem.vocabulary
+
+
+def test_load_from_path_and_mapping(raw, tmp_path):
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(raw))
+    assert len(load_semantics(p).entries) == len(load_semantics(raw).entries)
+
+
+def _broken(raw, edit):
+    d = copy.deepcopy(raw)
+    edit(d)
+    return d
+
+
+def _entry(d, eid):
+    return next(e for e in d["entries"] if e["id"] == eid)
+
+
+BAD = {
+    "wrong format": (lambda d: d.update(format="x"), "format"),
+    "unknown top key": (lambda d: d.update(extra=1), "unknown top-level"),
+    "no entries": (lambda d: d.update(entries=[]), "non-empty"),
+    "unknown task": (lambda d: _entry(d, "gohome").update(task="fly"), "unknown task"),
+    "unknown level": (lambda d: _entry(d, "gohome").update(priority="urgent"), "priority level"),
+    "unknown class": (lambda d: _entry(d, "vacuum").update(words=["vacuum", "@power"]),
+                      "unknown word class"),  # fmt: skip
+    "unknown gesture": (lambda d: _entry(d, "goto.deictic")["gestures"][0].update(name="nod"),
+                        "unknown gesture"),  # fmt: skip
+    "bad hand": (lambda d: _entry(d, "stop.fists")["gestures"][0].update(hand="middle"),
+                 "hand"),  # fmt: skip
+    "bad reference": (lambda d: _entry(d, "goto.deictic")["params"].update(x="Q.x"),
+                      "neither"),  # fmt: skip
+    "gesture has no such param": (lambda d: _entry(d, "goto.deictic")["params"].update(x="P.z"),
+                                  "has no 'z'"),  # fmt: skip
+    "no such default": (lambda d: _entry(d, "turn")["params"].update(omega="defaults.spin"),
+                        "no default"),  # fmt: skip
+    "missing primitive param": (lambda d: _entry(d, "goto.deictic")["params"].pop("y"),
+                                "needs parameter"),  # fmt: skip
+    "extra primitive param": (lambda d: _entry(d, "gohome").update(params={"speed": 1}),
+                              "takes no parameter"),  # fmt: skip
+    "duplicate id": (lambda d: d["entries"].append(copy.deepcopy(_entry(d, "gohome"))),
+                     "duplicate entry id"),  # fmt: skip
+    "ambiguous": (lambda d: d["entries"].append({**copy.deepcopy(_entry(d, "gohome")),
+                                                 "id": "gohome2"}), "ambiguous"),  # fmt: skip
+    "stop not highest": (lambda d: d["priorities"].update(assist=100), "highest priority"),
+    "priority not int": (lambda d: d["priorities"].update(assist=50.5), "integer"),
+    "non-finite default": (lambda d: d["defaults"].update(move_speed=float("inf")), "finite"),
+    "near not in words": (lambda d: _entry(d, "goto.deictic")["gestures"][0].update(
+        near="@side"), "not in the words"),  # fmt: skip
+    "gestures without window": (lambda d: _entry(d, "goto.deictic").update(window="none"),
+                                "time window"),  # fmt: skip
+    "bad word": (lambda d: _entry(d, "gohome").update(words=["Go Home"]), "lower-case word"),
+    "class twice": (lambda d: _entry(d, "vacuum").update(words=["@switch", "@switch"]),
+                    "twice"),  # fmt: skip
+    "only optional tokens": (lambda d: _entry(d, "program.complete").update(
+        words=["@number?"]), "required token"),  # fmt: skip
+    "uneven class": (lambda d: d["classes"]["side"].update(up={}), "same attributes"),
+    "unknown limit": (lambda d: d["limits"].update(warp=9), "unknown limit"),
+    "address clash": (lambda d: d["address"]["others"].append(["robot"]), "both self"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_inconsistent_tables_raise_clear_errors(raw, case):
+    edit, fragment = BAD[case]
+    with pytest.raises(SemanticsError, match=fragment):
+        load_semantics(_broken(raw, edit))
+
+
+def test_corrupt_files_raise_clear_errors(tmp_path):
+    p = tmp_path / "bad.json"
+    p.write_text('{"format": "cye-semantics/1", "entries": [')
+    with pytest.raises(SemanticsError, match="not valid JSON"):
+        load_semantics(p)
+    with pytest.raises(SemanticsError, match="cannot read"):
+        load_semantics(tmp_path / "missing.json")
+    p.write_text("[1, 2]")
+    with pytest.raises(SemanticsError, match="must be an object"):
+        load_semantics(p)
+    assert issubclass(SemanticsError, ValueError)
