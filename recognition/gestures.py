@@ -1,0 +1,678 @@
+"""The gesture recogniser: two gloves' streams in, timed and parameterised gesture symbols out
+(the gesture half of the paper's multi-modal recognition module, §3.1, Table 1, §4.1).
+
+`GestureRecognizer` holds one left-right HMM per gesture of `cye.recognition.glove.GESTURES`
+and a filler (garbage) model for non-gesture movement, trained on labelled recordings over the
+features of `cye.recognition.features` (the paper's finger-joint angles, joint velocities and the
+hand's Cartesian position and velocity). Both hands share the models (the features mirror the
+left hand). `GestureRecognizer.stream` gives a `GestureStream` that takes the gloves' frames one
+at a time and returns `cye.types.Symbol`s once the word spotter (`cye.recognition.spotting`) has
+made them final::
+
+    Symbol(kind="gesture", name="point", start, end, confidence, source="right",
+           params={"x": 2.1, "y": 3.0})
+
+Parameters (§3.1: "the direction and velocity of the hand for a waiving gesture, or the
+designated x-y coordinates on the floor for a pointing gesture"):
+
+- point: ``{"x", "y"}``, where the extension of the index finger meets the floor (§4.1, [12]):
+  the median over the frames where the hand is held still; no params if the ray never meets
+  the floor within 20 m;
+- waive: ``{"direction", "speed"}``, the world-frame direction (rad) of the hand's strokes (the
+  principal axis of its horizontal velocity, signed by the faster strokes) and the peak speed
+  (m/s) of the strokes that way.
+
+Two-handed gestures (Table 1's relative position specification, Table 2's two closed fists) are
+two per-hand symbols with ``source="left"`` and ``"right"`` that overlap in time; combining them
+is fusion's job.
+
+Adaptation (§3.1): `GestureRecognizer.adapt` estimates a global MLLR transform of all Gaussian
+means (keyword and filler models together) from a few gestures of a new user, supervised (their
+labelled segments) or unsupervised (the recogniser's own transcript); with points at known
+targets it also estimates the pointing correction (offsets of wrist pitch and yaw) that an
+uncalibrated glove needs for accurate floor positions.
+
+Bad input and device faults (`GestureStream`): a frame of the wrong shape or a time stamp that
+does not increase raises ValueError and changes nothing; a frame with NaN is a missing frame;
+frames lost in transmission (a gap of up to ``max_gap`` seconds) are filled in as missing frames;
+a longer gap, or `GestureStream.tick` finding a glove silent for ``timeout`` seconds, ends that
+hand's stream (pending symbols are emitted) and the next frame starts a new one.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from cye.recognition.classifier import HMMClassifier
+from cye.recognition.features import FeatureExtractor
+from cye.recognition.glove import (
+    FILLER,
+    FRAME_SIZE,
+    GLOVE,
+    HANDS,
+    NOMINAL_CALIBRATION,
+    ORIENTATION,
+    POSITION,
+    RATE,
+    GloveCalibration,
+    Hand,
+    Recording,
+    Segment,
+    floor_intersection,
+    index_ray,
+)
+from cye.recognition.hmm.mllr import (
+    MLLR_KINDS,
+    accumulate_mean_stats,
+    estimate_transform,
+    transform_means,
+)
+from cye.recognition.hmm.model import HMM
+from cye.recognition.hmm.runtime import num_threads
+from cye.recognition.spotting import Detection, WordSpotter, exit_probability
+from cye.types import Symbol
+
+__all__ = [
+    "GestureRecognizer",
+    "GestureStream",
+    "PointingCorrection",
+    "point_position",
+    "stream_accuracy",
+    "waive_motion",
+]
+
+_WRIST_PITCH, _WRIST_YAW = 20, 21
+
+
+@dataclass(frozen=True)
+class PointingCorrection:
+    """Offsets (rad) added to the measured wrist pitch and yaw before the index-finger ray is
+    cast: to first order they absorb the calibration offsets of every sensor in the pointing
+    chain (wrist, index MCP/PIP/DIP, index abduction)."""
+
+    pitch: float = 0.0
+    yaw: float = 0.0
+
+
+def point_position(
+    frames: np.ndarray,
+    hand: Hand,
+    *,
+    calibration: GloveCalibration = NOMINAL_CALIBRATION,
+    correction: PointingCorrection | None = None,
+    hand_scale: float = 1.0,
+    t: np.ndarray | None = None,
+    hold_speed: float = 0.15,
+) -> tuple[float, float] | None:
+    """Floor position (x, y) pointed at during a Point segment's raw frames (n, 28) (§4.1).
+
+    The index finger's ray (`cye.recognition.glove.index_ray`) is cast for every frame where
+    the wrist moves slower than ``hold_speed`` m/s (all frames if none does) and the median of
+    its floor intersections is returned; None if no ray meets the floor.
+    """
+    X = np.asarray(frames, dtype=np.float64)
+    X = X[np.isfinite(X).all(1)]
+    if X.shape[0] == 0:
+        return None
+    ang = calibration.to_angles(X[:, GLOVE])
+    if correction is not None:
+        ang[:, _WRIST_PITCH] += correction.pitch
+        ang[:, _WRIST_YAW] += correction.yaw
+    tip, d = index_ray(X[:, POSITION], X[:, ORIENTATION], ang, hand, hand_scale)
+    xy = floor_intersection(tip, d)
+    pos = X[:, POSITION]
+    if X.shape[0] >= 3:
+        dt = 1.0 / RATE
+        speed = np.linalg.norm(np.gradient(pos, axis=0), axis=1) / dt
+        still = speed < hold_speed
+        if still.sum() >= 3:
+            xy = xy[still]
+    ok = np.isfinite(xy).all(1)
+    if not ok.any():
+        return None
+    med = np.median(xy[ok], axis=0)
+    return float(med[0]), float(med[1])
+
+
+def waive_motion(frames: np.ndarray, t: np.ndarray | None = None) -> tuple[float, float] | None:
+    """World direction (rad) and speed (m/s) of a Waive's strokes from its raw frames (n, 28).
+
+    The strokes' axis is the principal axis of the horizontal wrist velocity (refitted twice on
+    the frames moving within 30 degrees of it, which leaves out the approach); its sign is that
+    of the velocity's third moment along it (the strokes towards the direction are the fast
+    ones); the speed is the strokes' peak velocity along it (98th percentile over the segment).
+    None for fewer than 4 valid frames.
+    """
+    X = np.asarray(frames, dtype=np.float64)
+    ok = np.isfinite(X).all(1)
+    if ok.sum() < 4:
+        return None
+    X = X[ok]
+    tt = (np.arange(len(ok)) / RATE)[ok] if t is None else np.asarray(t, dtype=np.float64)[ok]
+    p = X[:, POSITION][:, :2]
+    v = np.gradient(p, tt, axis=0)
+    axis = np.linalg.eigh(v.T @ v)[1][:, -1]
+    for _ in range(2):  # refit on the frames moving along the axis (not the approach/return)
+        sp = np.linalg.norm(v, axis=1)
+        along = (np.abs(v @ axis) > 0.87 * sp) & (sp > 0.1)
+        if along.sum() < 4:
+            break
+        va = v[along]
+        axis = np.linalg.eigh(va.T @ va)[1][:, -1]
+    proj = v @ axis
+    sp = np.linalg.norm(v, axis=1)
+    along = (np.abs(proj) > 0.87 * sp) & (sp > 0.1)
+    if np.sum(proj[along] ** 3) < 0:
+        axis, proj = -axis, -proj
+    speed = float(max(0.0, np.percentile(proj, 98)))
+    return float(math.atan2(axis[1], axis[0])), speed
+
+
+def stream_accuracy(reference: Sequence[Segment], symbols: Sequence[Symbol]) -> dict[str, float]:
+    """Symbol accuracy ``1 - (S + D + I) / N`` per hand and overall of recognised symbols
+    against a recording's gesture segments (each hand's sequences aligned separately, as
+    HResults aligns each utterance); returns {'accuracy', 'N', 'S', 'D', 'I'}."""
+    from cye.recognition.spotting import align
+
+    tot = {"N": 0, "S": 0, "D": 0, "I": 0}
+    for hand in HANDS:
+        ref = [s.name for s in sorted(reference, key=lambda s: s.start)
+               if s.hand == hand and s.name != FILLER]
+        hyp = [s.name for s in sorted(symbols, key=lambda s: s.start) if s.source == hand]
+        _, S, D, I = align(ref, hyp)
+        tot["N"] += len(ref)
+        tot["S"] += S
+        tot["D"] += D
+        tot["I"] += I
+    n = max(tot["N"], 1)
+    return {"accuracy": 1.0 - (tot["S"] + tot["D"] + tot["I"]) / n, **{k: float(v) for k, v in
+                                                                        tot.items()}}
+
+
+class GestureRecognizer:
+    """Gesture HMMs + a filler model over glove features, with streaming spotting and MLLR.
+
+    Args:
+        n_states: states per gesture model (left-right).
+        n_mix: Gaussians per gesture state.
+        max_jump: the largest forward jump inside a gesture model.
+        covariance_type: 'diag' or 'full'.
+        filler_states: states of the (ergodic) filler model.
+        filler_mix: Gaussians per filler state.
+        n_iter: Baum-Welch iterations of the gesture models.
+        filler_iter: Baum-Welch iterations of the filler (initialised by k-means without
+            segmental refinement: it is ergodic).
+        insertion_penalty: log-probability added at each gesture's start (HVite ``-p``).
+        threshold: minimum confidence of an emitted symbol.
+        beam: pruning beam of the spotter (nats).
+        calibration: per hand ('left'/'right') the glove calibration, if the user's is known
+            (default: `NOMINAL_CALIBRATION`).
+        hand_scale: the user's hand size relative to the model hand (pointing geometry).
+        random_state: seed of the model initialisation.
+    """
+
+    def __init__(
+        self,
+        *,
+        n_states: int = 8,
+        n_mix: int = 1,
+        max_jump: int = 1,
+        covariance_type: str = "diag",
+        filler_states: int = 6,
+        filler_mix: int = 6,
+        n_iter: int = 10,
+        filler_iter: int = 5,
+        insertion_penalty: float = -20.0,
+        threshold: float = 0.0,
+        beam: float = 500.0,
+        calibration: Mapping[str, GloveCalibration] | None = None,
+        hand_scale: float = 1.0,
+        random_state: int = 0,
+    ) -> None:
+        self.n_states = n_states
+        self.n_mix = n_mix
+        self.max_jump = max_jump
+        self.covariance_type = covariance_type
+        self.filler_states = filler_states
+        self.filler_mix = filler_mix
+        self.n_iter = n_iter
+        self.filler_iter = filler_iter
+        self.insertion_penalty = insertion_penalty
+        self.threshold = threshold
+        self.beam = beam
+        self.calibration = dict(calibration) if calibration else {}
+        self.hand_scale = hand_scale
+        self.random_state = random_state
+        self.pointing_: dict[str, PointingCorrection] = {}
+
+    # ------------------------------------------------------------------ data
+    def _calibration(self, hand: str) -> GloveCalibration:
+        return self.calibration.get(hand, NOMINAL_CALIBRATION)
+
+    def features(self, recording: Recording, hand: Hand) -> np.ndarray:
+        """Features (T, 53) of one hand of a recording."""
+        fe = FeatureExtractor(hand, self._calibration(hand))
+        return fe.transform(recording.t, recording.frames[hand])
+
+    def segments(
+        self, recordings: Sequence[Recording], *, include_filler: bool = True
+    ) -> tuple[list[np.ndarray], list[str]]:
+        """Feature sequences and labels of all labelled segments of both hands."""
+        X, y = [], []
+        for rec in recordings:
+            for hand in HANDS:
+                F = self.features(rec, hand)
+                for s in rec.segments:
+                    if s.hand != hand or (s.name == FILLER and not include_filler):
+                        continue
+                    a, b = s.frames
+                    seg = F[a:b]
+                    seg = seg[np.isfinite(seg).all(1)]
+                    if seg.shape[0] >= 2:
+                        X.append(seg)
+                        y.append(s.name)
+        return X, y
+
+    # ------------------------------------------------------------------ training
+    def fit(self, recordings: Sequence[Recording]) -> GestureRecognizer:
+        """Train the gesture models on the labelled gesture segments of ``recordings`` (both
+        hands) and the filler model on their non-gesture segments."""
+        if not recordings:
+            raise ValueError("need at least one recording")
+        X, y = self.segments(recordings)
+        yk = np.array(y)
+        gx = [x for x, lab in zip(X, y, strict=True) if lab != FILLER]
+        gy = yk[yk != FILLER]
+        fx = [x for x, lab in zip(X, y, strict=True) if lab == FILLER]
+        if not gx or not fx:
+            raise ValueError("the recordings need both gesture and filler segments")
+        clf = HMMClassifier(self.n_states, self.n_mix, self.covariance_type, "left-right",
+                            max_jump=self.max_jump, n_iter=self.n_iter,
+                            random_state=self.random_state)
+        clf.fit(gx, gy)
+        fil = HMMClassifier(self.filler_states, self.filler_mix, self.covariance_type,
+                            "ergodic", n_iter=self.filler_iter, n_segmental=0,
+                            random_state=self.random_state)
+        fil.fit(fx, [FILLER] * len(fx))
+        self.classifier_ = clf
+        self.filler_ = fil
+        self.classes_ = [str(c) for c in clf.classes_]
+        exits = {}
+        for c, model in zip(self.classes_, clf.models_, strict=True):
+            exits[c] = exit_probability(model, [x for x, lab in zip(gx, gy, strict=True)
+                                                if lab == c])
+        exits[FILLER] = 1.0 / max(2.0, float(np.mean([len(x) for x in fx])))
+        self.exit_prob_ = exits
+        self._si = None
+        self.mllr_ = None
+        self.pointing_ = {}
+        return self
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "classifier_"):
+            raise RuntimeError("this GestureRecognizer is not fitted yet; call fit first")
+
+    @property
+    def models(self) -> dict[str, HMM]:
+        """Label -> HMM, gestures then the filler."""
+        self._check_fitted()
+        out = dict(zip(self.classes_, self.classifier_.models_, strict=True))
+        out[FILLER] = self.filler_.models_[0]
+        return out
+
+    def spotter(self, **overrides: float) -> WordSpotter:
+        """A fresh `WordSpotter` over the current (possibly adapted) models."""
+        self._check_fitted()
+        m = self.models
+        kw = {"insertion_penalty": self.insertion_penalty, "threshold": self.threshold,
+              "beam": self.beam, "min_frames": max(3, self.n_states // 2), "check_every": 3}
+        kw.update(overrides)
+        return WordSpotter({k: v for k, v in m.items() if k != FILLER}, {FILLER: m[FILLER]},
+                           exit_prob=self.exit_prob_, **kw)
+
+    def stream(self, **kwargs: float) -> GestureStream:
+        """A streaming session for both gloves (see `GestureStream`)."""
+        return GestureStream(self, **kwargs)
+
+    def recognize(self, recording: Recording, **kwargs: float) -> list[Symbol]:
+        """Run a recording through a stream, frame by frame, and return all symbols."""
+        s = self.stream(**kwargs)
+        out: list[Symbol] = []
+        for t, left, right in recording.iter_frames():
+            out.extend(s.push(t, left, right))
+        out.extend(s.flush())
+        return out
+
+    def decode_features(self, hand: Hand, t: np.ndarray, F: np.ndarray,
+                        frames: np.ndarray | None = None) -> list[Symbol]:
+        """Spot gestures in precomputed features (T, 53) of one hand (offline, fast path)."""
+        sp = self.spotter()
+        dets = sp.decode(F, t)
+        return [self._symbol(hand, d, None if frames is None else
+                             frames[d.start : d.end + 1]) for d in dets]
+
+    # ------------------------------------------------------------------ symbols
+    def _symbol(self, hand: Hand, det: Detection, raw: np.ndarray | None,
+                times: np.ndarray | None = None) -> Symbol:
+        params: dict[str, float] = {}
+        if raw is not None and det.label == "point":
+            xy = point_position(raw, hand, calibration=self._calibration(hand),
+                                correction=self.pointing_.get(hand),
+                                hand_scale=self.hand_scale)
+            if xy is not None:
+                params = {"x": xy[0], "y": xy[1]}
+        elif raw is not None and det.label == "waive":
+            dv = waive_motion(raw, times)
+            if dv is not None:
+                params = {"direction": dv[0], "speed": dv[1]}
+        return Symbol(kind="gesture", name=det.label, start=det.start_time, end=det.end_time,
+                      confidence=det.confidence, source=hand, params=params)
+
+    # ------------------------------------------------------------------ adaptation
+    def adapt(
+        self,
+        recordings: Sequence[Recording],
+        *,
+        supervised: bool = True,
+        kind: str = "diag",
+        n_iter: int = 3,
+        ridge: float = 1e-2,
+        passes: int = 2,
+        max_gestures: int | None = None,
+        pointing: bool = True,
+    ) -> GestureRecognizer:
+        """MLLR-adapt all Gaussian means (gestures and filler, one global transform, HTK's
+        HAdapt/HERest) to a new user's recordings.
+
+        Args:
+            recordings: the new user's recordings.
+            supervised: use their labelled segments (a known transcript); False: the
+                recogniser's own transcript, re-recognised ``passes`` times.
+            kind: 'diag' (a gain and offset per feature: the glove's calibration), 'full' or
+                'bias'.
+            n_iter: EM iterations per transform estimate.
+            max_gestures: use only the first this many gesture segments (in time order), and
+                the non-gesture segments that start before the last of them ends.
+            pointing: with supervised points that carry their targets, also estimate the
+                `PointingCorrection` of each hand.
+
+        The transform always maps the speaker-independent means, so adapting again starts
+        afresh; `reset_adaptation` restores them.
+        """
+        self._check_fitted()
+        if kind not in MLLR_KINDS:
+            raise ValueError(f"kind must be one of {MLLR_KINDS}, got {kind!r}")
+        if not recordings:
+            raise ValueError("need at least one adaptation recording")
+        feats = {(i, h): self.features(rec, h) for i, rec in enumerate(recordings)
+                 for h in HANDS}
+        models = list(self.models.values())
+        if self._si is None:
+            self._si = [m.emission.means.clone() for m in models]
+        work = copy.deepcopy(models)
+        for m, mu in zip(work, self._si, strict=True):
+            m.emission.means.copy_(mu)
+        labels = [*self.classes_, FILLER]
+        W = None
+        for _ in range(1 if supervised else max(1, int(passes))):
+            if supervised:
+                segs_by_rec = [(i, s) for i, rec in enumerate(recordings) for s in rec.segments]
+            else:  # the current models' own transcript
+                segs_by_rec = []
+                tmp = self._with_models(work)
+                for i, rec in enumerate(recordings):
+                    for h in HANDS:
+                        for sym in tmp.decode_features(h, rec.t, feats[(i, h)]):
+                            a = int(np.searchsorted(rec.t, sym.start - 1e-9))
+                            b = int(np.searchsorted(rec.t, sym.end + 1e-9))
+                            segs_by_rec.append((i, Segment(sym.name, h, sym.start, sym.end,
+                                                           (a, b))))
+            gest = [(i, s) for i, s in sorted(segs_by_rec, key=lambda x: x[1].start)
+                    if s.name != FILLER]
+            if max_gestures is not None:
+                gest = gest[: int(max_gestures)]
+            chosen = set(map(id, (s for _, s in gest)))
+            # the non-gesture frames around the chosen gestures count too (they come free)
+            until: dict[int, float] = {}
+            for i, s in gest:
+                until[i] = max(until.get(i, -math.inf), s.end)
+            data: dict[str, list[torch.Tensor]] = {lab: [] for lab in labels}
+            for i, s in segs_by_rec:
+                if s.name != FILLER and id(s) not in chosen:
+                    continue
+                if s.name == FILLER and s.start > until.get(i, -math.inf):
+                    continue
+                x = feats[(i, s.hand)][s.frames[0] : s.frames[1]]
+                x = x[np.isfinite(x).all(1)]
+                if x.shape[0] >= 2 and s.name in data:
+                    data[s.name].append(torch.as_tensor(x, dtype=work[0].dtype))
+            if not any(data[lab] for lab in self.classes_):
+                raise ValueError("no gesture segments to adapt on")
+            W = self._estimate(work, labels, data, kind, int(n_iter), float(ridge))
+        self._install(work)
+        self.mllr_ = W
+        if supervised and pointing:
+            self._fit_pointing(recordings, max_gestures)
+        return self
+
+    def _estimate(self, work: list[HMM], labels: list[str], data: dict[str, list[torch.Tensor]],
+                  kind: str, n_iter: int, ridge: float) -> torch.Tensor:
+        D = work[0].n_features
+        si_flat = torch.cat([mu.reshape(-1, D) for mu in self._si])
+        var = torch.cat([m.emission.diag_covars().reshape(-1, D) for m in work])
+        W = None
+        with torch.no_grad(), num_threads(1):
+            for _ in range(n_iter):
+                occ, s1 = [], []
+                for m, lab in zip(work, labels, strict=True):
+                    o, f = accumulate_mean_stats(m, data[lab])
+                    occ.append(o.reshape(-1))
+                    s1.append(f.reshape(-1, D))
+                W = estimate_transform(si_flat, var, torch.cat(occ), torch.cat(s1), kind=kind,
+                                       ridge=ridge)
+                for m, mu in zip(work, self._si, strict=True):
+                    cls = torch.zeros(mu.shape[:2], dtype=torch.long)
+                    m.emission.means.copy_(transform_means(mu, W[None], cls))
+        assert W is not None
+        return W
+
+    def _install(self, work: list[HMM]) -> None:
+        for m, w in zip(self.models.values(), work, strict=True):
+            m.emission.means.copy_(w.emission.means)
+
+    def _with_models(self, work: list[HMM]) -> GestureRecognizer:
+        tmp = copy.copy(self)
+        tmp.classifier_ = copy.copy(self.classifier_)
+        tmp.classifier_.models_ = work[:-1]
+        tmp.filler_ = copy.copy(self.filler_)
+        tmp.filler_.models_ = [work[-1]]
+        return tmp
+
+    def reset_adaptation(self) -> GestureRecognizer:
+        """Restore the speaker-independent means and forget the pointing correction."""
+        self._check_fitted()
+        if self._si is not None:
+            for m, mu in zip(self.models.values(), self._si, strict=True):
+                m.emission.means.copy_(mu)
+        self._si = None
+        self.mllr_ = None
+        self.pointing_ = {}
+        return self
+
+    def _fit_pointing(self, recordings: Sequence[Recording], max_gestures: int | None) -> None:
+        """Least-squares wrist pitch/yaw offsets that make the points' rays meet their
+        targets (Gauss-Newton on the 2 offsets, numerical Jacobian)."""
+        pts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {h: [] for h in HANDS}
+        allg = sorted((s.start, i, s) for i, r in enumerate(recordings) for s in r.gestures())
+        if max_gestures is not None:
+            allg = allg[: int(max_gestures)]
+        for _, i, s in allg:
+            if s.name == "point" and "x" in s.params:
+                pts[s.hand].append((recordings[i].cut(s), np.array([s.params["x"],
+                                                                    s.params["y"]])))
+        for hand, items in pts.items():
+            if not items:
+                continue
+            c = np.zeros(2)
+
+            def resid(cv: np.ndarray, hand: str = hand, items: list = items) -> np.ndarray:
+                r = []
+                for raw, target in items:
+                    xy = point_position(raw, hand, calibration=self._calibration(hand),
+                                        correction=PointingCorrection(*cv),
+                                        hand_scale=self.hand_scale)
+                    r.append(np.full(2, 5.0) if xy is None else np.subtract(xy, target))
+                return np.concatenate(r)
+
+            for _ in range(8):
+                r0 = resid(c)
+                J = np.stack([(resid(c + e) - r0) / 1e-4 for e in np.eye(2) * 1e-4], 1)
+                step = np.linalg.lstsq(J.T @ J + 1e-3 * np.eye(2), -J.T @ r0, rcond=None)[0]
+                step = np.clip(step, -0.2, 0.2)
+                c = c + step
+                if np.abs(step).max() < 1e-5:
+                    break
+            if np.abs(c).max() < 0.5:
+                self.pointing_[hand] = PointingCorrection(float(c[0]), float(c[1]))
+
+    # ------------------------------------------------------------------ evaluation
+    def score_recordings(self, recordings: Sequence[Recording]) -> dict[str, float]:
+        """Stream symbol accuracy over recordings (see `stream_accuracy`), fast offline path."""
+        tot = {"N": 0.0, "S": 0.0, "D": 0.0, "I": 0.0}
+        for rec in recordings:
+            syms = []
+            for h in HANDS:
+                syms += self.decode_features(h, rec.t, self.features(rec, h))
+            r = stream_accuracy(rec.segments, syms)
+            for k in tot:
+                tot[k] += r[k]
+        return {"accuracy": 1.0 - (tot["S"] + tot["D"] + tot["I"]) / max(tot["N"], 1.0), **tot}
+
+
+class _HandDecoder:
+    def __init__(self, rec: GestureRecognizer, hand: Hand, max_gap: float) -> None:
+        self.rec, self.hand, self.max_gap = rec, hand, max_gap
+        self.fe = FeatureExtractor(hand, rec._calibration(hand), max_gap=max_gap)
+        self.sp = rec.spotter()
+        H = self.sp.history
+        self.raw = np.full((H, FRAME_SIZE), np.nan)
+        self.times = np.zeros(H)
+        self.last_t: float | None = None
+        self.n_gaps = 0
+        self.n_filled = 0
+
+    def _record(self, t: float, frame: np.ndarray | None) -> None:
+        n = self.sp.n_frames  # index the spotter gives this frame
+        slot = n % self.sp.history
+        self.raw[slot] = np.nan if frame is None else frame
+        self.times[slot] = t
+
+    def push(self, t: float, frame: np.ndarray) -> list[Symbol]:
+        x = np.asarray(frame, dtype=np.float64)
+        if x.shape != (FRAME_SIZE,):
+            raise ValueError(f"a {self.hand} glove frame must have shape ({FRAME_SIZE},), "
+                             f"got {x.shape}")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"time stamp must be finite, got {t}")
+        if self.last_t is not None and t <= self.last_t:
+            raise ValueError(f"{self.hand} glove time stamps must increase: {t} after "
+                             f"{self.last_t}")
+        out: list[Symbol] = []
+        if self.last_t is not None:
+            gap = t - self.last_t
+            if gap > self.max_gap:
+                out.extend(self.flush())
+                self.n_gaps += 1
+            elif gap > 1.5 / RATE:
+                k = int(round(gap * RATE)) - 1
+                for j in range(1, k + 1):
+                    tj = self.last_t + gap * j / (k + 1)
+                    self._record(tj, None)
+                    out.extend(self._symbols(self.sp.push(None, tj)))
+                    self.n_filled += 1
+        f = self.fe.push(t, x)
+        self._record(t, x)
+        out.extend(self._symbols(self.sp.push(f, t)))
+        self.last_t = t
+        return out
+
+    def _symbols(self, dets: list[Detection]) -> list[Symbol]:
+        out = []
+        H = self.sp.history
+        for d in dets:
+            a = max(d.start, d.end - H + 1)
+            rows = np.arange(a, d.end + 1) % H
+            out.append(self.rec._symbol(self.hand, d, self.raw[rows], self.times[rows]))
+        return out
+
+    def flush(self) -> list[Symbol]:
+        out = self._symbols(self.sp.flush())
+        self.fe.reset()
+        self.last_t = None
+        self.raw[:] = np.nan
+        return out
+
+
+class GestureStream:
+    """A streaming session over both gloves (see the module docstring for faults).
+
+    Args:
+        recognizer: a fitted `GestureRecognizer` (its models at the time of the call).
+        max_gap: longest gap (s) between a glove's frames that is bridged with missing frames.
+        timeout: `tick` ends a glove's stream after this many silent seconds.
+    """
+
+    def __init__(self, recognizer: GestureRecognizer, *, max_gap: float = 0.5,
+                 timeout: float = 0.5) -> None:
+        recognizer._check_fitted()
+        if not (max_gap > 0 and timeout > 0):
+            raise ValueError("max_gap and timeout must be > 0")
+        self.timeout = float(timeout)
+        self.hands = {h: _HandDecoder(recognizer, h, float(max_gap)) for h in HANDS}
+
+    def push(self, t: float, left: np.ndarray | None = None,
+             right: np.ndarray | None = None) -> list[Symbol]:
+        """Frames of both gloves at time ``t`` (None: that glove sent nothing); returns the
+        symbols that became final, ordered by end time."""
+        out: list[Symbol] = []
+        for hand, frame in (("left", left), ("right", right)):
+            if frame is not None:
+                out.extend(self.hands[hand].push(t, frame))
+        return sorted(out, key=lambda s: s.end)
+
+    def push_hand(self, hand: Hand, t: float, frame: np.ndarray) -> list[Symbol]:
+        """One glove's frame at time ``t``."""
+        if hand not in self.hands:
+            raise ValueError(f"hand must be 'left' or 'right', got {hand!r}")
+        return self.hands[hand].push(t, frame)
+
+    def tick(self, now: float) -> list[Symbol]:
+        """Call now and then with the current time: a glove silent for more than ``timeout``
+        seconds has its stream ended and its pending symbols returned."""
+        out: list[Symbol] = []
+        for dec in self.hands.values():
+            if dec.last_t is not None and now - dec.last_t > self.timeout:
+                out.extend(dec.flush())
+                dec.n_gaps += 1
+        return sorted(out, key=lambda s: s.end)
+
+    def flush(self) -> list[Symbol]:
+        """End both streams; return every pending symbol."""
+        out: list[Symbol] = []
+        for dec in self.hands.values():
+            out.extend(dec.flush())
+        return sorted(out, key=lambda s: s.end)
+
+    @property
+    def stats(self) -> dict[str, dict[str, int]]:
+        """Per hand: frames decoded, missing frames, bridged frames, gaps/timeouts, restarts."""
+        return {h: {"frames": d.sp.n_frames, "missing": d.sp.n_missing, "filled": d.n_filled,
+                    "gaps": d.n_gaps, "restarts": d.sp.n_restarts}
+                for h, d in self.hands.items()}

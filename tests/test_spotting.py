@@ -1,0 +1,194 @@
+"""Streaming word spotting (cye.recognition.spotting) on synthetic streams with known HMMs."""
+
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from cye.recognition.hmm import HMM, GaussianMixtureEmission
+from cye.recognition.spotting import (
+    Detection,
+    WordSpotter,
+    align,
+    exit_probability,
+    symbol_accuracy,
+)
+
+D = 4
+KEYWORDS = {  # three 3-state keywords: a path through feature space each
+    "a": [[3, 0, 0, 0], [3, 3, 0, 0], [0, 3, 0, 0]],
+    "b": [[0, 0, 3, 0], [0, 0, 3, 3], [0, 0, 0, 3]],
+    "c": [[-3, 0, 0, 0], [-3, -3, 0, 0], [0, -3, 0, 0]],
+}
+
+
+def _hmm(means, topology="left-right", stay=0.8, var=0.25):
+    K = len(means)
+    em = GaussianMixtureEmission(K, D, 1, "diag")
+    with torch.no_grad():
+        em.means.copy_(torch.tensor(means, dtype=torch.float64).reshape(K, 1, D))
+        em.covars.fill_(var)
+    m = HMM(em, topology)
+    if topology == "left-right":
+        A = np.eye(K) * stay + np.eye(K, k=1) * (1 - stay)
+        A[-1, -1] = 1.0
+        m.set_transitions(transmat=A)
+    return m
+
+
+def _filler():
+    m = _hmm([[0, 0, 0, 0]], "ergodic", var=1.0)
+    return m
+
+
+def spotter(**kw):
+    kws = {k: _hmm(v) for k, v in KEYWORDS.items()}
+    kw.setdefault("exit_prob", 0.2)
+    kw.setdefault("insertion_penalty", -5.0)
+    return WordSpotter(kws, {"filler": _filler()}, **kw)
+
+
+def make_stream(rng, labels, frames_per_state=6, gap=20, noise=0.5):
+    """Filler noise with keywords at known frames; returns (X, [(label, first, last)])."""
+    xs, truth, n = [rng.normal(0, 1.0, (gap, D))], [], gap
+    for lab in labels:
+        seg = np.concatenate([np.asarray(m, float) + noise * rng.normal(size=(
+            frames_per_state + int(rng.integers(-2, 3)), D)) for m in KEYWORDS[lab]])
+        truth.append((lab, n, n + len(seg) - 1))
+        xs.append(seg)
+        n += len(seg)
+        g = gap + int(rng.integers(-5, 6))
+        xs.append(rng.normal(0, 1.0, (g, D)))
+        n += g
+    return np.concatenate(xs), truth
+
+
+def test_finds_keywords_with_their_times():
+    rng = np.random.default_rng(0)
+    labels = list("abcacbba")
+    X, truth = make_stream(rng, labels)
+    sp = spotter()
+    dets = []
+    for i, x in enumerate(X):
+        got = sp.push(x, t=i / 60)
+        for d in got:
+            assert d.end < i + 1  # final only once seen
+        dets += got
+    dets += sp.flush()
+    assert [d.label for d in dets] == labels
+    for d, (_, a, b) in zip(dets, truth, strict=True):
+        assert abs(d.start - a) <= 2 and abs(d.end - b) <= 2
+        assert d.start_time == pytest.approx(d.start / 60) and d.end_time == pytest.approx(
+            d.end / 60)
+        assert 0.5 < d.confidence <= 1.0 and np.isfinite(d.log_score)
+
+
+def test_detections_become_final_soon_after_the_keyword():
+    rng = np.random.default_rng(1)
+    X, truth = make_stream(rng, list("abc"), gap=40)
+    sp = spotter()
+    emitted_at = {}
+    for i, x in enumerate(X):
+        for d in sp.push(x):
+            emitted_at[d.label] = i
+    for lab, _, b in truth:
+        assert emitted_at[lab] - b < 20  # a third of a second at 60 Hz
+
+
+def test_decode_equals_frame_by_frame_and_flush_closes_a_trailing_keyword():
+    rng = np.random.default_rng(2)
+    X, truth = make_stream(rng, list("cab"))
+    X = X[: truth[-1][2] + 1]  # the stream ends right after the last keyword
+    sp = spotter()
+    one = [d for x in X for d in sp.push(x)]
+    assert [d.label for d in one] == ["c", "a"]
+    one += sp.flush()
+    assert [d.label for d in one] == ["c", "a", "b"]
+    assert spotter().decode(X) == one
+    assert sp.n_frames == 0  # flush resets
+
+
+def test_insertion_penalty_and_threshold_trade_insertions():
+    rng = np.random.default_rng(3)
+    X, truth = make_stream(rng, list("abcabc"), noise=1.2)
+    X = np.concatenate([X, rng.normal(0, 2.0, (600, D))])  # a long noisy tail
+    counts = [len(spotter(insertion_penalty=p).decode(X)) for p in (0.0, -10.0, -40.0)]
+    assert counts[0] >= counts[1] >= counts[2]
+    all_dets = spotter(insertion_penalty=0.0).decode(X)
+    strict = spotter(insertion_penalty=0.0, threshold=0.9).decode(X)
+    assert len(strict) <= len(all_dets)
+    assert all(d.confidence >= 0.9 for d in strict)
+
+
+def test_bad_frames_never_produce_nan_or_kill_the_stream():
+    rng = np.random.default_rng(4)
+    X, truth = make_stream(rng, list("abc"))
+    Xb = X.copy()
+    a = truth[1][1]
+    Xb[a + 3] = np.nan  # a missing frame inside keyword 'a'
+    Xb[5, 2] = np.inf
+    Xb[8] = 1e200  # an absurd glitch
+    sp = spotter()
+    with pytest.raises(ValueError, match="shape"):
+        sp.push(np.zeros(D + 1))
+    with pytest.raises(ValueError, match="shape"):
+        sp.push(np.zeros((2, D)))
+    assert sp.n_frames == 0  # the bad frames changed nothing
+    dets = sp.decode(Xb)
+    assert [d.label for d in dets] == list("abc")
+    assert all(np.isfinite(d.log_score) and np.isfinite(d.confidence) for d in dets)
+    assert sp.n_missing >= 2
+    # a glove that sends only garbage: nothing emitted, no error
+    junk = spotter()
+    for _ in range(200):
+        assert junk.push(np.full(D, np.nan)) == []
+    assert junk.push(None) == []
+    assert junk.flush() == [] or all(isinstance(d, Detection) for d in junk.flush())
+    with pytest.raises(ValueError):
+        spotter().push(np.zeros(D), t=float("nan"))
+
+
+def test_constructor_validation():
+    kws = {k: _hmm(v) for k, v in KEYWORDS.items()}
+    with pytest.raises(ValueError):
+        WordSpotter({}, {"f": _filler()})
+    with pytest.raises(ValueError):
+        WordSpotter(kws, {})
+    with pytest.raises(ValueError):
+        WordSpotter(kws, {"a": _filler()})
+    with pytest.raises(ValueError):
+        WordSpotter(kws, {"f": _filler()}, insertion_penalty=1.0)
+    with pytest.raises(ValueError):
+        WordSpotter(kws, {"f": _filler()}, exit_prob=0.0)
+    with pytest.raises(ValueError):
+        WordSpotter(kws, {"f": _filler()}, threshold=2.0)
+
+
+def test_exit_probability_from_alignments():
+    m = _hmm(KEYWORDS["a"])
+    rng = np.random.default_rng(5)
+    seqs = [np.concatenate([np.asarray(mu, float) + 0.3 * rng.normal(size=(5, D))
+                            for mu in KEYWORDS["a"]]) for _ in range(4)]
+    assert exit_probability(m, seqs) == pytest.approx(1 / 5, rel=0.25)
+
+
+def test_alignment_counts_like_hresults():
+    assert align("abc", "abc") == (3, 0, 0, 0)
+    assert align("abc", "axc") == (2, 1, 0, 0)
+    assert align("abc", "ac") == (2, 0, 1, 0)
+    assert align("abc", "abxc") == (3, 0, 0, 1)
+    assert align([], ["a"]) == (0, 0, 0, 1)
+    assert symbol_accuracy("abcd", "abxcd") == pytest.approx(0.75)
+    assert symbol_accuracy("", "") == 1.0
+
+
+def test_streaming_is_much_faster_than_real_time():
+    rng = np.random.default_rng(6)
+    X, _ = make_stream(rng, list("abcabc"))
+    sp = spotter()
+    t0 = time.perf_counter()
+    for x in X:
+        sp.push(x)
+    per_frame = (time.perf_counter() - t0) / len(X)
+    assert 1.0 / per_frame > 20 * 60  # loose on a shared CI core; the bench measures >= 100x
