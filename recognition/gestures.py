@@ -37,14 +37,20 @@ does not increase raises ValueError and changes nothing; a frame with NaN is a m
 frames lost in transmission (a gap of up to ``max_gap`` seconds) are filled in as missing frames;
 a longer gap, or `GestureStream.tick` finding a glove silent for ``timeout`` seconds, ends that
 hand's stream (pending symbols are emitted) and the next frame starts a new one.
+
+Persistence: `GestureRecognizer.save` / `GestureRecognizer.load` store a fitted (and possibly
+adapted) recogniser in a folder of safetensors files, without pickle (format in `save`).
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -67,6 +73,7 @@ from cye.recognition.glove import (
     floor_intersection,
     index_ray,
 )
+from cye.recognition.hmm.io import load_tensors, save_tensors
 from cye.recognition.hmm.mllr import (
     MLLR_KINDS,
     accumulate_mean_stats,
@@ -541,6 +548,148 @@ class GestureRecognizer:
             if np.abs(c).max() < 0.5:
                 self.pointing_[hand] = PointingCorrection(float(c[0]), float(c[1]))
 
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the fitted (possibly adapted) recogniser to the folder ``path`` (created if
+        need be; its three files are overwritten). No pickle: tensors are raw safetensors
+        arrays, everything else JSON in the files' headers (`cye.recognition.hmm.io`).
+
+        Format (recogniser version 1)::
+
+            path/
+              recognizer.safetensors  header (format "cye.GestureRecognizer"):
+                  version             the safetensors container version (hmm.io)
+                  recognizer_version  1
+                  config              constructor arguments except ``calibration``
+                  classes             gesture names, in the order of the gesture models
+                  filler              the filler model's label
+                  exit_prob           label -> exit probability of the spotter
+                  calibrated_hands    hands with a user calibration (below)
+                  adapted             whether speaker-independent means are kept (MLLR)
+                  pointing            hand -> {"pitch", "yaw"}: the pointing corrections
+                tensors:
+                  calibration.<hand>.gain, calibration.<hand>.offset   (22,) float64
+                      the glove calibration of each calibrated hand: with ``hand_scale``
+                      (config) all the features depend on; they have no fitted
+                      normalisation of their own
+                  si_means.<i>   speaker-independent means of model i (the gestures in
+                      ``classes`` order, then the filler), if adapted
+                  mllr.W         the global MLLR transform (D, D+1), if adapted
+              gestures.safetensors    `HMMClassifier.save` of the gesture models (current,
+                                      possibly adapted, means)
+              filler.safetensors      `HMMClassifier.save` of the filler model
+        """
+        self._check_fitted()
+        folder = Path(path)
+        if folder.exists() and not folder.is_dir():
+            raise ValueError(f"{folder} exists and is not a folder")
+        folder.mkdir(parents=True, exist_ok=True)
+        config = {}
+        for k in _CONFIG:
+            v = getattr(self, k)
+            config[k] = v.item() if isinstance(v, np.generic) else v
+        tensors: dict[str, torch.Tensor] = {}
+        for hand, cal in sorted(self.calibration.items()):
+            tensors[f"calibration.{hand}.gain"] = torch.as_tensor(cal.gain, dtype=torch.float64)
+            tensors[f"calibration.{hand}.offset"] = torch.as_tensor(cal.offset,
+                                                                    dtype=torch.float64)
+        adapted = self._si is not None
+        if adapted:
+            for i, mu in enumerate(self._si):
+                tensors[f"si_means.{i}"] = mu
+            if self.mllr_ is not None:
+                tensors["mllr.W"] = self.mllr_
+        header = {
+            "format": _FORMAT,
+            "recognizer_version": _VERSION,
+            "config": config,
+            "classes": list(self.classes_),
+            "filler": FILLER,
+            "exit_prob": {str(k): float(v) for k, v in self.exit_prob_.items()},
+            "calibrated_hands": sorted(self.calibration),
+            "adapted": adapted,
+            "pointing": {h: {"pitch": float(c.pitch), "yaw": float(c.yaw)}
+                         for h, c in sorted(self.pointing_.items())},
+        }
+        self.classifier_.save(folder / _FILES["gestures"])
+        self.filler_.save(folder / _FILES["filler"])
+        save_tensors(folder / _FILES["recognizer"], tensors, header)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> GestureRecognizer:
+        """Read a recogniser written by `save` (a folder). A missing folder raises
+        FileNotFoundError; a missing, corrupt or truncated file in it, a wrong version or a
+        missing or inconsistent entry raises ValueError naming the file. Reads only
+        safetensors arrays and JSON: never pickle, never executes code."""
+        folder = Path(path)
+        if not folder.exists():
+            raise FileNotFoundError(f"no such gesture recogniser folder: {folder}")
+        if not folder.is_dir():
+            raise ValueError(f"{folder} is not a gesture recogniser folder (see "
+                             "GestureRecognizer.save)")
+        files = {k: folder / v for k, v in _FILES.items()}
+        for f in files.values():
+            if not f.is_file():
+                raise ValueError(f"{f} is missing: {folder} is not a complete gesture "
+                                 "recogniser folder")
+        main = files["recognizer"]
+        with _file_errors(main):
+            tensors, header = load_tensors(main, expect_format=_FORMAT)
+            version = header["recognizer_version"]
+            if version != _VERSION:
+                raise ValueError(f"recogniser version {version!r}, this code reads {_VERSION}")
+            if header["filler"] != FILLER:
+                raise ValueError(f"filler label {header['filler']!r}, expected {FILLER!r}")
+            config = dict(header["config"])
+            unknown = sorted(set(config) - set(_CONFIG))
+            if unknown:
+                raise ValueError(f"unknown config entries {unknown}")
+            calibration = {h: GloveCalibration(tensors[f"calibration.{h}.gain"].numpy(),
+                                               tensors[f"calibration.{h}.offset"].numpy())
+                           for h in header["calibrated_hands"]}
+            rec = cls(**config, calibration=calibration)
+        with _file_errors(files["gestures"]):
+            rec.classifier_ = HMMClassifier.load(files["gestures"])
+        with _file_errors(files["filler"]):
+            rec.filler_ = HMMClassifier.load(files["filler"])
+            if [str(c) for c in rec.filler_.classes_] != [FILLER] or \
+                    len(rec.filler_.models_) != 1:
+                raise ValueError(f"the filler classifier must hold one {FILLER!r} model")
+        with _file_errors(main):
+            classes = [str(c) for c in header["classes"]]
+            if classes != [str(c) for c in rec.classifier_.classes_]:
+                raise ValueError(f"gesture names {classes} do not match those of "
+                                 f"{files['gestures'].name}")
+            rec.classes_ = classes
+            exits = {str(k): float(v) for k, v in header["exit_prob"].items()}
+            if set(exits) != {*classes, FILLER}:
+                raise ValueError(f"exit_prob has labels {sorted(exits)}, expected "
+                                 f"{sorted({*classes, FILLER})}")
+            rec.exit_prob_ = exits
+            models = list(rec.models.values())
+            D = {m.n_features for m in models}
+            if len(D) != 1:
+                raise ValueError(f"the models have different feature dimensions {sorted(D)}")
+            rec._si = None
+            rec.mllr_ = None
+            if header["adapted"]:
+                si = [tensors[f"si_means.{i}"] for i in range(len(models))]
+                for i, (m, mu) in enumerate(zip(models, si, strict=True)):
+                    if mu.shape != m.emission.means.shape:
+                        raise ValueError(f"si_means.{i} has shape {tuple(mu.shape)}, the model "
+                                         f"has means {tuple(m.emission.means.shape)}")
+                rec._si = [mu.to(dtype=m.dtype, device=m.device)
+                           for m, mu in zip(models, si, strict=True)]
+                if "mllr.W" in tensors:
+                    rec.mllr_ = tensors["mllr.W"]
+            pointing = {}
+            for h, c in header["pointing"].items():
+                if h not in HANDS:
+                    raise ValueError(f"pointing correction for unknown hand {h!r}")
+                pointing[h] = PointingCorrection(float(c["pitch"]), float(c["yaw"]))
+            rec.pointing_ = pointing
+        return rec
+
     # ------------------------------------------------------------------ evaluation
     def score_recordings(self, recordings: Sequence[Recording]) -> dict[str, float]:
         """Stream symbol accuracy over recordings (see `stream_accuracy`), fast offline path."""
@@ -553,6 +702,29 @@ class GestureRecognizer:
             for k in tot:
                 tot[k] += r[k]
         return {"accuracy": 1.0 - (tot["S"] + tot["D"] + tot["I"]) / max(tot["N"], 1.0), **tot}
+
+
+_FORMAT = "cye.GestureRecognizer"
+_VERSION = 1
+_FILES = {"recognizer": "recognizer.safetensors", "gestures": "gestures.safetensors",
+          "filler": "filler.safetensors"}
+_CONFIG = ("n_states", "n_mix", "max_jump", "covariance_type", "filler_states", "filler_mix",
+           "n_iter", "filler_iter", "insertion_penalty", "threshold", "beam", "hand_scale",
+           "random_state")
+
+
+@contextmanager
+def _file_errors(path: Path) -> Iterator[None]:
+    """Turn what goes wrong while reading ``path`` into a ValueError that names it."""
+    try:
+        yield
+    except ValueError as exc:
+        msg = str(exc)
+        raise ValueError(msg if str(path) in msg else f"{path}: {msg}") from None
+    except KeyError as exc:
+        raise ValueError(f"{path} lacks the entry {exc}") from None
+    except (TypeError, AttributeError, IndexError, RuntimeError) as exc:
+        raise ValueError(f"{path} is malformed: {exc}") from None
 
 
 class _HandDecoder:
