@@ -86,6 +86,79 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from cye.training import (
+        TrainConfig,
+        TrainingError,
+        parse_hyperparams,
+        tensorboard_available,
+        train,
+    )
+
+    try:
+        cfg = TrainConfig(
+            algo=args.algo,
+            env_id=args.env,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            wrapper=args.wrapper,
+            n_envs=args.n_envs,
+            out=args.out or f"runs/{args.algo}-{args.wrapper}-s{args.seed}",
+            resume=args.resume,
+            semi_mdp=args.semi_mdp,
+            coverage_map=args.coverage_map,
+            env_kwargs={
+                **parse_hyperparams(args.env_kwargs, "--env-kwargs"),
+                **({"room": args.room} if args.room else {}),
+            },
+            hyperparams=parse_hyperparams(args.hp, "--hp"),
+            checkpoint_every=args.checkpoint_every,
+            max_minutes=args.max_minutes,
+            progress=not args.no_progress,
+        )
+        result = train(cfg)
+    except TrainingError as err:
+        print(f"cye train: {err}", file=sys.stderr)
+        return 2
+    print(
+        f"trained {result.timesteps} agent steps ({result.episodes} episodes) in "
+        f"{result.wall_s / 60:.1f} min"
+        + (" (stopped by --max-minutes)" if result.stopped_by_clock else "")
+    )
+    logs = result.out / "logs"
+    print(
+        f"wrote {result.model_path}, checkpoints in {result.out / 'checkpoints'}, logs in {logs}"
+        + (f" (tensorboard --logdir {logs})" if tensorboard_available() else " (CSV)")
+    )
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from cye.evaluation import EvaluationError, run_evaluation
+    from cye.training import TrainingError
+
+    try:
+        report = run_evaluation(
+            out=args.out,
+            seeds=args.seeds,
+            baselines=args.baselines,
+            ppo_discrete=args.ppo_discrete,
+            ppo_lowlevel=args.ppo_lowlevel,
+            horizon_s=args.horizon,
+            room=args.room,
+            workers=args.workers,
+            deterministic=args.deterministic,
+        )
+    except (EvaluationError, TrainingError) as err:
+        print(f"cye evaluate: {err}", file=sys.stderr)
+        return 2
+    print(report.table_markdown())
+    print(f"wrote {', '.join(str(p) for p in report.files)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the `cye` command."""
     parser = argparse.ArgumentParser(prog="cye", description=__doc__.splitlines()[0])
@@ -97,6 +170,98 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--max-steps", type=int, default=6000)
     demo.add_argument("--no-video", action="store_true", help="skip the GIF")
     demo.set_defaults(func=_demo)
+
+    tr = sub.add_parser(
+        "train",
+        help="train an SB3 agent (PPO, A2C, DQN) on a cye env",
+        description="Train PPO, A2C or DQN on a flat action wrapper of a cye env, in parallel "
+        "worker processes, with checkpoints (SB3 zips), TensorBoard/CSV logs and Monitor "
+        "learning curves. Load checkpoints only from sources you trust.",
+    )
+    tr.add_argument("--algo", default="ppo", help="ppo, a2c or dqn (default: ppo)")
+    tr.add_argument("--env", default="cye/Vacuum-v0", help="env id (default: cye/Vacuum-v0)")
+    tr.add_argument(
+        "--timesteps",
+        type=int,
+        default=20_000,
+        help="total agent steps of the run, a resumed one included (default: 20000)",
+    )
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument(
+        "--wrapper",
+        default="discrete",
+        help="discrete, box or lowlevel (Move/Turn only) (default: discrete)",
+    )
+    tr.add_argument("--n-envs", type=int, default=2, help="worker processes (default: 2)")
+    tr.add_argument("--out", default=None, help="run folder (default: runs/ALGO-WRAPPER-sSEED)")
+    tr.add_argument("--resume", default=None, metavar="CKPT", help="SB3 zip to resume from")
+    tr.add_argument(
+        "--no-semi-mdp",
+        dest="semi_mdp",
+        action="store_false",
+        help="one agent step = one 0.2 s decision period (default: a primitive runs to completion)",
+    )
+    tr.add_argument(
+        "--no-coverage-map",
+        dest="coverage_map",
+        action="store_false",
+        help="leave the cleaned-floor map out of the observation",
+    )
+    tr.add_argument("--room", default=None, help="living_room (default), empty_room or a JSON")
+    tr.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        metavar="KEY=VALUE",
+        help="env constructor arguments (JSON values), e.g. collision_penalty=0.005",
+    )
+    tr.add_argument(
+        "--hp", nargs="*", metavar="KEY=VALUE", help="SB3 hyper-parameters (JSON values)"
+    )
+    tr.add_argument(
+        "--checkpoint-every", type=int, default=2_000, help="agent steps (default: 2000)"
+    )
+    tr.add_argument("--max-minutes", type=float, default=None, help="stop after this wall time")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_train)
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="coverage against sim time for the baselines: random, scripted, PPO",
+        description="Run the baselines on the same seeds for the same sim time: random "
+        "primitives, the scripted user program (AreaCoverage over the room's free rectangles), "
+        "and PPO runs (cye train) on the discrete primitives and on Move/Turn only. Writes a "
+        "table, results.json, coverage-vs-time, learning-curve and coverage-map PNGs.",
+    )
+    ev.add_argument("--out", default="out/evaluate", help="output folder (default: out/evaluate)")
+    ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    ev.add_argument(
+        "--baselines",
+        nargs="+",
+        default=None,
+        help="subset of: random scripted ppo-discrete ppo-lowlevel (default: all "
+        "that are available)",
+    )
+    ev.add_argument(
+        "--ppo-discrete",
+        default=None,
+        metavar="RUN_OR_ZIP",
+        help="run folder or SB3 zip of PPO on --wrapper discrete",
+    )
+    ev.add_argument(
+        "--ppo-lowlevel",
+        default=None,
+        metavar="RUN_OR_ZIP",
+        help="run folder or SB3 zip of PPO on --wrapper lowlevel",
+    )
+    ev.add_argument("--horizon", type=float, default=600.0, help="sim seconds per episode (600)")
+    ev.add_argument("--room", default=None, help="living_room (default) or empty_room")
+    ev.add_argument("--workers", type=int, default=2, help="episodes run in parallel (2)")
+    ev.add_argument(
+        "--deterministic",
+        action="store_true",
+        help="PPO takes its most likely action (default: samples its policy, as in training)",
+    )
+    ev.set_defaults(func=_evaluate)
     return parser
 
 

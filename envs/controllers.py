@@ -316,6 +316,7 @@ class AreaCoverageController(Controller):
         self.lane = 0
         self.phase = "approach"
         self.hop_tolerance = 0.03
+        self.swept = 0  # lanes started; none at all means the primitive failed
         self.sub: GotoController | None = None
         self.hop: PathFollower | None = None
         self.follower: LaneFollower | None = None
@@ -360,7 +361,10 @@ class AreaCoverageController(Controller):
         self.sub = None
         self.follower = None
         if self.lane >= len(self.lanes):
-            self.status = PrimitiveStatus.SUCCEEDED
+            if self.swept:
+                self.status = PrimitiveStatus.SUCCEEDED
+            else:
+                self._fail(f"none of the {len(self.lanes)} lanes could be reached")
             return
         self._start_lane(s)
 
@@ -385,6 +389,7 @@ class AreaCoverageController(Controller):
             err = heading_error(s.theta, self.heading)
             if abs(err) < self.limits.heading_tolerance:
                 self.phase = "sweep"
+                self.swept += 1
                 self.follower = LaneFollower(self.lanes[self.lane], self.limits)
                 return 0.0, 0.0
             return 0.0, max(-self.limits.turn_rate, min(self.limits.turn_rate, 2.5 * err))

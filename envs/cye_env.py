@@ -492,7 +492,8 @@ class CyeEnv(gym.Env):
             "collision": self._collided_step,
             "collisions": self.collisions,
             "bumps": self.bumps,
-            "planned_path": self.planned_path,
+            # a copy: users keep infos, and the controller keeps its path across steps
+            "planned_path": None if self.planned_path is None else self.planned_path.copy(),
         }
 
     @property
