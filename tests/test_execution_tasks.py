@@ -33,7 +33,9 @@ def test_extra_params_from_fusion_are_ignored():
 def test_known_tasks_lists_primitive_tasks_and_program_commands():
     names = known_tasks()
     assert set(DEFAULT_TASKS) <= names
-    assert set(PROGRAM_COMMANDS) == {"program_record", "program_complete", "program_execute"} <= names
+    assert (
+        set(PROGRAM_COMMANDS) == {"program_record", "program_complete", "program_execute"} <= names
+    )
 
 
 @pytest.mark.parametrize(
@@ -41,7 +43,11 @@ def test_known_tasks_lists_primitive_tasks_and_program_commands():
     [
         ("fly", {}, ValueError),  # unknown task: the semantics table and mapping disagree
         ("goto", {"x": 1.0}, ValueError),  # missing param
-        ("program_record", {"name": "One"}, ValueError),  # a program command is not a primitive task
+        (
+            "program_record",
+            {"name": "One"},
+            ValueError,
+        ),  # a program command is not a primitive task
         ("goto", {"x": "far", "y": 1.0}, TypeError),
         ("goto", {"x": math.nan, "y": 1.0}, ValueError),
         ("vacuum", {"on": "yes"}, TypeError),
