@@ -16,17 +16,22 @@ from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
 
-def _finite(owner: str, name: str, value: object) -> float:
-    """Return `value` as a float, or raise ValueError naming `owner.name` if it is not finite."""
+def as_finite(value: object, what: str) -> float:
+    """`value` as a float; TypeError if it is no number, ValueError if it is not finite.
+    Both messages name `what` (e.g. "Goto.x")."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         try:
-            value = float(value)  # numpy scalars, 0-d arrays
+            value = float(value)  # type: ignore[arg-type]  (numpy scalars, 0-d arrays)
         except (TypeError, ValueError):
-            raise TypeError(f"{owner}.{name} must be a number, got {value!r}") from None
+            raise TypeError(f"{what} must be a number, got {value!r}") from None
     value = float(value)
     if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value}")
+        raise ValueError(f"{what} must be finite, got {value}")
     return value
+
+
+def _finite(owner: str, name: str, value: object) -> float:
+    return as_finite(value, f"{owner}.{name}")
 
 
 def wrap_angle(theta: float) -> float:

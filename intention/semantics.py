@@ -37,7 +37,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from cye.types import PRIMITIVE_BY_KIND, Primitive, TaskRequest, primitive_from_dict
+from cye.types import PRIMITIVE_BY_KIND, Primitive, TaskRequest, as_finite, primitive_from_dict
 
 __all__ = [
     "DEFAULT_PATH",
@@ -215,15 +215,11 @@ class Semantics:
 
 
 def _as_number(v: Any, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"{what} must be a number, got {v!r}") from None
-    v = float(v)
-    if not math.isfinite(v):
-        raise ValueError(f"{what} must be finite, got {v}")
-    return v
+    """`cye.types.as_finite`, with a ValueError for a non-number too (a bad file, not a bug)."""
+    try:
+        return as_finite(v, what)
+    except TypeError as err:
+        raise ValueError(str(err)) from None
 
 
 def to_primitive(request: TaskRequest) -> Primitive | None:
