@@ -1,7 +1,12 @@
 """The `cye` console command.
 
-``cye demo`` runs the main demo on its embedded defaults: a scripted run in the living room
-(vacuum on, cover two free areas, go home), writing a map picture and a GIF of the top camera.
+``cye demo`` runs the main demo on its embedded defaults: scenario 1 of the paper (Fig. 7), from
+signals: a simulated user speaks (espeak-ng) and gestures (two simulated data gloves) to the
+multimodal agent, which programs "Program One", executes it and is waived round a box that is
+not on the robot's map. ``cye demo scenario2`` is Fig. 8 (vacuum an area shown with two hands),
+``cye demo vacuum`` the scripted vacuuming run (vacuum on, cover two free areas, go home). Each
+writes a map picture and a GIF; the scenarios also a log of what was heard, understood and done.
+``cye interactive`` is a terminal session: type commands and floor positions, see the map.
 """
 
 from __future__ import annotations
@@ -29,6 +34,32 @@ def _frame(env: CyeEnv) -> np.ndarray:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    if args.which != "vacuum":
+        return _demo_scenario(args)
+    return _demo_vacuum(args)
+
+
+def _demo_scenario(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from tqdm import tqdm
+
+    from cye.scenarios import run_scenario, scenario1, scenario2
+
+    build = scenario1 if args.which == "scenario1" else scenario2
+    sc = build(args.seed, stop_probe=args.stop)
+    with tqdm(desc=args.which, unit="sim s", bar_format="{desc}: {postfix}") as bar:
+
+        def progress(phase: str, t: float) -> None:
+            bar.set_postfix_str(f"{phase} t={t:.1f} s")
+
+        result = run_scenario(sc, out=args.out, video=not args.no_video,
+                              frame_every=args.frame_every, progress=progress)
+    print("\n".join(result.log))
+    print("wrote " + ", ".join(str(p) for p in result.files))
+    return 0 if result.success else 1
+
+
+def _demo_vacuum(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import gymnasium as gym
     import imageio.v3 as iio
@@ -159,17 +190,55 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _interactive(args: argparse.Namespace) -> int:
+    from cye.interactive import main as interactive_main
+
+    return interactive_main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the `cye` command."""
     parser = argparse.ArgumentParser(prog="cye", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="scripted vacuuming run: map PNG + GIF")
+    demo = sub.add_parser(
+        "demo",
+        help="the paper's scenarios from speech and glove signals (or the vacuuming run)",
+        description="scenario1 (default): Fig. 7, program two via-points, execute, waive round "
+        "a box; scenario2: Fig. 8, vacuum an area shown with two hands; vacuum: the scripted "
+        "vacuuming run. Writes map PNGs, a GIF and (scenarios) log.txt; exits 1 if a "
+        "scenario's checks fail.",
+    )
+    demo.add_argument("which", nargs="?", default="scenario1",
+                      choices=("scenario1", "scenario2", "vacuum"))
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="scenario variation (voice, user, ...)")
     demo.add_argument("--frame-every", type=int, default=5, help="decision steps per GIF frame")
-    demo.add_argument("--max-steps", type=int, default=6000)
+    demo.add_argument("--max-steps", type=int, default=6000, help="vacuum run: step limit")
     demo.add_argument("--no-video", action="store_true", help="skip the GIF")
+    demo.add_argument("--stop", choices=("word", "fists"), default=None,
+                      help="scenarios: the user also stops the execution once (and resumes it)")
     demo.set_defaults(func=_demo)
+
+    ia = sub.add_parser(
+        "interactive",
+        help="drive the agent from the terminal: commands, WAV files, floor positions",
+        description="One command per line: spoken commands typed ('program one'), WAV file "
+        "paths, 'point X Y', 'point X1 Y1 and X2 Y2', 'waive DEG [xN]', 'fists', '+' to "
+        "join, 'wait S', 'run', 'stack', 'help', 'quit'. Writes OUT/map.png after each.",
+    )
+    ia.add_argument("--out", default="out/interactive", help="where map.png goes")
+    ia.add_argument("--seed", type=int, default=0)
+    ia.add_argument("--symbols", action="store_true",
+                    help="gestures as symbols (no simulated gloves, no gesture recogniser)")
+    ia.add_argument("--speak", action="store_true",
+                    help="typed commands are spoken by espeak-ng and recognised from audio")
+    ia.add_argument("--voice", default="en-us", help="espeak-ng voice for --speak")
+    ia.add_argument("--user-at", type=float, nargs=2, default=(3.0, 3.5), metavar=("X", "Y"),
+                    help="where the gloved user stands (default: 3.0 3.5)")
+    ia.add_argument("--obstacle", type=float, nargs=2, action="extend", default=[],
+                    metavar=("X", "Y"), help="a box that is not on the robot's map (repeatable)")
+    ia.add_argument("--library", default=None, help="program library JSON (kept between runs)")
+    ia.set_defaults(func=_interactive)
 
     tr = sub.add_parser(
         "train",

@@ -7,7 +7,7 @@ from cye.cli import main
 
 
 def test_demo_writes_a_map_and_a_gif(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--frame-every", "20"]) == 0
+    assert main(["demo", "vacuum", "--out", str(tmp_path), "--frame-every", "20"]) == 0
     out = capsys.readouterr().out
     assert "AreaCoverage" in out and "succeeded" in out
     assert (tmp_path / "map.png").stat().st_size > 1000

@@ -1,0 +1,80 @@
+"""`cye interactive`: commands on stdin, the map after each (cye.interactive)."""
+
+import io
+
+import pytest
+
+from cye.cli import build_parser
+from cye.interactive import InteractiveSession
+from cye.interactive import main as run
+
+
+def test_parse_lines():
+    p = InteractiveSession.parse
+    (c,) = p("point 2.0 3.0")
+    assert c.kind == "point" and c.args == ((2.0, 3.0), "right")
+    (c,) = p("point left 1 2")
+    assert c.args == ((1.0, 2.0), "left")
+    (c,) = p("point 1 1 and 3 2")
+    assert c.kind == "area" and c.args == ((1.0, 1.0), (3.0, 2.0))
+    (c,) = p("waive 90 x3")
+    assert c.kind == "waive" and c.args[1] == 3 and abs(c.args[0] - 1.5708) < 1e-4
+    say, pt = p("go there + point 2 3")
+    assert say.kind == "say" and say.args == ("go there",) and pt.kind == "point"
+    assert [c.kind for c in p("fists")] == ["fists"]
+    assert [c.kind for c in p("rec/hello.WAV")] == ["wav"]
+    assert isinstance(p("point here"), str)
+
+
+def test_a_session_fed_from_stdin(tmp_path):
+    lines = "\n".join([
+        "help",
+        "program one",
+        "go there + point 1.5 3.0",
+        "run",
+        "complete",
+        "complete",
+        "execute program four",
+        "point nowhere",
+        "execute program one",
+        "wait 1",
+        "fists + go home",
+        "stack",
+        "quit",
+        "this line is never read",
+    ]) + "\n"
+    ns = build_parser().parse_args(["interactive", "--symbols", "--out", str(tmp_path)])
+    out = io.StringIO()
+    assert run(ns, stdin=io.StringIO(lines), stdout=out) == 0
+    text = out.getvalue()
+    assert "point X Y" in text  # help
+    assert "programming 'one'" in text and "understood goto(1.50, 3.00)" in text
+    assert "program 'one' stored with 1 step(s)" in text
+    assert "'complete' outside learning mode" in text
+    assert "there is no program 'four'" in text
+    assert "! can't read 'point nowhere'" in text
+    assert "executing program 'one'" in text or "done: program 'one'" in text
+    assert "understood stop" in text
+    assert "Stop is in force" in text or "suppressed by Stop" in text
+    assert "never read" not in text
+    assert (tmp_path / "map.png").stat().st_size > 1000
+
+
+def test_gestures_from_the_simulated_gloves(tmp_path):
+    s = InteractiveSession(out=tmp_path, seed=3, write_map=False)
+    out = s.handle("program one")
+    out += s.handle("go there + point 1.6 2.8")
+    out += s.handle("run")
+    text = "\n".join(out)
+    assert "saw point (right hand)" in text, text
+    assert "understood goto(" in text
+    p = s.env.unwrapped.true_pose
+    assert abs(p.x - 1.6) < 0.4 and abs(p.y - 2.8) < 0.4
+    s.env.close()
+
+
+@pytest.mark.parametrize("line", ["", "# a comment"])
+def test_blank_lines_do_nothing(tmp_path, line):
+    s = InteractiveSession(out=tmp_path, symbols=True, write_map=False)
+    assert s.handle(line) == []
+    s.env.close()
