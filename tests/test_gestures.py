@@ -18,13 +18,8 @@ from cye.recognition.glove import (
 )
 from cye.types import Symbol
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+# the per-frame recursions are 10-50x slower with torch intra-op threads on shared cores
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

@@ -7,41 +7,14 @@ import struct
 import numpy as np
 import pytest
 import torch
+from conftest import synthetic_gestures as gestures
 
 from cye.recognition import HMMClassifier
 from cye.recognition.hmm.io import load_hmm, save_hmm
 
+# the per-frame recursions are 10-50x slower with torch intra-op threads on shared cores
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
-def gestures(n_per_class, *, seed, D=6, noise=0.35, gain=None, offset=None):
-    """Three time-warped trajectory classes in D channels, 30-90 frames each."""
-    rng = np.random.default_rng(seed)
-    X, y = [], []
-    for c, name in enumerate(["circle", "swipe", "zigzag"]):
-        for _ in range(n_per_class):
-            T = int(rng.integers(30, 90))
-            u = np.linspace(0.0, 1.0, T)
-            w = u + 0.12 * np.sin(np.pi * u) * rng.uniform(-1, 1)  # speed changes
-            if c == 0:
-                base = [np.sin(2 * np.pi * w), np.cos(2 * np.pi * w), w]
-            elif c == 1:
-                base = [np.cos(2 * np.pi * w), np.sin(2 * np.pi * w), 1 - w]
-            else:
-                base = [np.sin(4 * np.pi * w), w, np.cos(np.pi * w)]
-            base = np.stack(base + [0.5 * b for b in base], 1)[:, :D]
-            x = base * rng.uniform(0.8, 1.2) + noise * rng.normal(size=(T, D))
-            if gain is not None:
-                x = x * gain + offset
-            X.append(x)
-            y.append(name)
-    return X, np.array(y)
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,8 @@ from cye.recognition.hmm import HMM, GaussianEmission, GaussianMixtureEmission, 
 K, D = 4, 3
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+# the per-frame recursions are 10-50x slower with torch intra-op threads on shared cores
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def random_params(rng, cov, mix):

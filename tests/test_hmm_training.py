@@ -19,13 +19,8 @@ from cye.recognition.hmm import (
 )
 from cye.recognition.hmm.kmeans import kmeans
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+# the per-frame recursions are 10-50x slower with torch intra-op threads on shared cores
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def true_model(topology, cov="diag", mix=1, K=4, D=3, seed=0):
