@@ -26,7 +26,7 @@ import math
 import os
 import statistics
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -252,18 +252,7 @@ def run_episode(
             raise EvaluationError(f"baseline {baseline} needs a trained model (cye train)")
         zip_path, config = _model_source(model)
         wrapper = "discrete" if baseline == "ppo-discrete" else "lowlevel"
-        if config.get("wrapper", wrapper) != wrapper:
-            raise EvaluationError(
-                f"{model} was trained with --wrapper {config['wrapper']}, not {wrapper}"
-            )
-        env = make_env(
-            config.get("env_id", "cye/Vacuum-v0"),
-            wrapper,
-            config.get("semi_mdp", True),
-            config.get("coverage_map", True),
-            {**config.get("env_kwargs", {}), **env_kwargs},
-            inner=inner,
-        )
+        env = _model_env(model, config, wrapper, env_kwargs, inner=inner)
         agent = load_checkpoint(zip_path, spaces_of=env, algo=None)
         obs, _ = env.reset(seed=seed)
         agent.set_random_seed(seed)
@@ -548,6 +537,28 @@ def run_evaluation(
     return report
 
 
+def _model_env(
+    model: str,
+    config: dict[str, Any],
+    wrapper: str,
+    env_kwargs: dict[str, Any],
+    inner: Callable[[gym.Env], gym.Env] | None = None,
+) -> gym.Env:
+    """The env a trained model acts in, built as its run.json says; refuses another wrapper."""
+    if config.get("wrapper", wrapper) != wrapper:
+        raise EvaluationError(
+            f"{model} was trained with --wrapper {config['wrapper']}, not {wrapper}"
+        )
+    return make_env(
+        config.get("env_id", "cye/Vacuum-v0"),
+        wrapper,
+        config.get("semi_mdp", True),
+        config.get("coverage_map", True),
+        {**config.get("env_kwargs", {}), **env_kwargs},
+        inner=inner,
+    )
+
+
 def _check_model(model: str, wrapper: str) -> None:
     """The model exists, is an SB3 zip, was trained on `wrapper` and fits its spaces."""
     from cye.training import _custom_objects, _space_mismatch, inspect_checkpoint
@@ -557,17 +568,7 @@ def _check_model(model: str, wrapper: str) -> None:
         info = inspect_checkpoint(zip_path)
     except TrainingError as err:
         raise EvaluationError(str(err)) from None
-    if config.get("wrapper", wrapper) != wrapper:
-        raise EvaluationError(
-            f"{model} was trained with --wrapper {config['wrapper']}, not {wrapper}"
-        )
-    env = make_env(
-        config.get("env_id", "cye/Vacuum-v0"),
-        wrapper,
-        config.get("semi_mdp", True),
-        config.get("coverage_map", True),
-        config.get("env_kwargs", {}),
-    )
+    env = _model_env(model, config, wrapper, {})
     try:
         why = _space_mismatch(info, env)
         _custom_objects(info, env)

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import re
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from cye.training import machine_line
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,22 +66,6 @@ class Section:
 
 START = "<!-- bench:{name} start -->"
 END = "<!-- bench:{name} end -->"
-
-
-def machine_line() -> str:
-    """CPU model, cores, OS and Python of this machine."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
-        f"Python {platform.python_version()}"
-    )
 
 
 def discover(bench_dir: Path) -> list[tuple[Path, Bench]]:
