@@ -63,6 +63,23 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
+def check_frame(hand: str, t: float, frame: np.ndarray,
+                last_t: float | None) -> tuple[float, np.ndarray]:
+    """Validate one glove frame of `hand` at time `t` after `last_t`: (t, frame as float64).
+
+    Raises ValueError for a frame of the wrong shape, a non-finite time stamp, or one that
+    does not increase; NaN values inside the frame are allowed (a missing frame)."""
+    x = np.asarray(frame, dtype=np.float64)
+    if x.shape != (FRAME_SIZE,):
+        raise ValueError(f"a {hand} glove frame must have shape ({FRAME_SIZE},), got {x.shape}")
+    t = float(t)
+    if not math.isfinite(t):
+        raise ValueError(f"time stamp must be finite, got {t}")
+    if last_t is not None and t <= last_t:
+        raise ValueError(f"{hand} glove time stamps must increase: {t} after {last_t}")
+    return t, x
+
+
 class FeatureExtractor:
     """Features of one hand's stream (see the module docstring).
 
@@ -134,15 +151,7 @@ class FeatureExtractor:
 
     def push(self, t: float, frame: np.ndarray) -> np.ndarray:
         """Features (53,) of one frame at time ``t`` (s); all NaN if the frame is missing."""
-        x = np.asarray(frame, dtype=np.float64)
-        if x.shape != (FRAME_SIZE,):
-            raise ValueError(f"a {self.hand} glove frame must have shape ({FRAME_SIZE},), "
-                             f"got {x.shape}")
-        t = float(t)
-        if not math.isfinite(t):
-            raise ValueError(f"time stamp must be finite, got {t}")
-        if self._last_t is not None and t <= self._last_t:
-            raise ValueError(f"time stamps must increase: {t} after {self._last_t}")
+        t, x = check_frame(self.hand, t, frame, self._last_t)
         if not np.isfinite(x).all():
             self._last_t = t
             return np.full(N_FEATURES, np.nan)

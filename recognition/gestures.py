@@ -56,7 +56,7 @@ import numpy as np
 import torch
 
 from cye.recognition.classifier import HMMClassifier
-from cye.recognition.features import FeatureExtractor
+from cye.recognition.features import FeatureExtractor, check_frame
 from cye.recognition.glove import (
     FILLER,
     FRAME_SIZE,
@@ -746,16 +746,7 @@ class _HandDecoder:
         self.times[slot] = t
 
     def push(self, t: float, frame: np.ndarray) -> list[Symbol]:
-        x = np.asarray(frame, dtype=np.float64)
-        if x.shape != (FRAME_SIZE,):
-            raise ValueError(f"a {self.hand} glove frame must have shape ({FRAME_SIZE},), "
-                             f"got {x.shape}")
-        t = float(t)
-        if not math.isfinite(t):
-            raise ValueError(f"time stamp must be finite, got {t}")
-        if self.last_t is not None and t <= self.last_t:
-            raise ValueError(f"{self.hand} glove time stamps must increase: {t} after "
-                             f"{self.last_t}")
+        t, x = check_frame(self.hand, t, frame, self.last_t)
         out: list[Symbol] = []
         if self.last_t is not None:
             gap = t - self.last_t
