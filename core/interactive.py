@@ -19,6 +19,9 @@ Lines (``help`` lists them)::
     go there + point 2 3         '+' joins commands made at the same moment
     wait 5                       let 5 s of sim time pass
     run                          run until the robot has nothing to do (at most 120 s)
+    box 2.5 1.0                  drop a box that is not on the robot's map at floor (2.5, 1.0)
+    box 2.5 1.0 0.1 0.3          ... with half sizes 0.1 x 0.3 m (default 0.15 x 0.15)
+    box clear                    take every such box away (the robot's map keeps its bumps)
     stack / map / help / quit
 
 With gloves simulated (the default) the gestures are made by a simulated user standing in the
@@ -52,6 +55,8 @@ _POINT = re.compile(rf"^point(?:\s+(left|right))?\s+({_NUM})[\s,]+({_NUM})$")
 _POINT2 = re.compile(rf"^point\s+({_NUM})[\s,]+({_NUM})\s+and\s+({_NUM})[\s,]+({_NUM})$")
 _WAIVE = re.compile(rf"^waive\s+({_NUM})(?:\s*(?:deg|degrees)?)?(?:\s+x\s*(\d+))?$")
 _WAIT = re.compile(rf"^wait\s+({_NUM})$")
+_BOX = re.compile(rf"^box\s+({_NUM})[\s,]+({_NUM})(?:[\s,]+({_NUM})[\s,]+({_NUM}))?$")
+_BOX_USAGE = "say 'box X Y', 'box X Y HALF_X HALF_Y' or 'box clear', on a line of its own"
 
 
 @dataclass
@@ -139,6 +144,8 @@ class InteractiveSession:
                                               int(m.group(2) or 1))))
             elif low in ("fists", "two fists", "make two fists"):
                 out.append(_Command("fists"))
+            elif low.split()[0] == "box":
+                return f"can't read {part!r}: {_BOX_USAGE}"
             elif low.startswith(("point", "waive")):
                 return (f"can't read {part!r}: say 'point X Y', 'point left X Y', "
                         "'point X1 Y1 and X2 Y2' or 'waive DEGREES [xN]'")
@@ -316,6 +323,10 @@ class InteractiveSession:
             self.run_until_idle()
         elif m := _WAIT.match(low):
             self.advance(float(m.group(1)))
+        elif low.split()[0] == "box":
+            err = self._box(line.strip())
+            if err:
+                return [err]
         else:
             cmds = self.parse(line)
             if isinstance(cmds, str):
@@ -328,6 +339,31 @@ class InteractiveSession:
         if self.write_map:
             out.append(self._map())
         return out
+
+    def _box(self, line: str) -> str | None:
+        """Drop (``box X Y [HX HY]``) or clear (``box clear``) unknown boxes, at once (the
+        sim clock stands still); returns an error line, or None after noting what was done."""
+        base = self.env.unwrapped
+        low = " ".join(line.lower().split())
+        if low == "box clear":
+            n = len(base.unknown_obstacles)
+            base.clear_obstacles()
+            self.lines_out.append(f"took {n} box(es) away" if n else "there was no box")
+            return None
+        m = _BOX.match(low)
+        if not m:
+            return f"! can't read {line!r}: {_BOX_USAGE}"
+        x, y = float(m.group(1)), float(m.group(2))
+        hx, hy = (float(m.group(3)), float(m.group(4))) if m.group(3) else (0.15, 0.15)
+        try:
+            base.add_obstacle(x, y, hx, hy)
+        except ValueError as err:
+            return f"! can't drop a box there: {err}"
+        self.lines_out.append(
+            f"dropped a {2 * hx:.2f} x {2 * hy:.2f} m box at ({x:.2f}, {y:.2f}); "
+            f"the robot's map does not show it ({len(base.unknown_obstacles)} in the room)"
+        )
+        return None
 
     def _stack(self) -> str:
         s = self.last.stack_text or "(nothing to do)"

@@ -56,10 +56,16 @@ from cye.types import (
 #: Names of the observation's "primitive" index; 0 means nothing is active.
 ACTIVE_NAMES = ("idle",) + tuple(cls.kind for cls in PRIMITIVE_TYPES[1:])
 _OPTION_KEYS = {"room", "obstacles", "random_obstacles", "start"}
+_OBSTACLE_KEYS = {"x", "y", "half_x", "half_y"}
+#: How far (m) a box placed mid-episode must stay from the robot's chassis and wagon.
+OBSTACLE_CLEARANCE = 0.01
 
 
 class CyeEnv(gym.Env):
     """The Cye vacuum robot in a furnished room; actions are primitives (see module doc).
+
+    Boxes the robot's map lacks come from `reset`'s options and can be dropped, moved or
+    removed mid-episode with `set_obstacles`, `add_obstacle` and `clear_obstacles`.
 
     Args:
         room: a bundled room name ("living_room", "empty_room") or a room JSON path.
@@ -188,6 +194,9 @@ class CyeEnv(gym.Env):
             self._renderer = None
         self._controller: Controller | None = None
         self._unknown: list[tuple[float, float, float, float]] = []
+        self._scratch = mujoco.MjData(m)  # for checks that must not touch `self.data`
+        self._robot_body = {g: int(m.geom_bodyid[g]) for g in W.robot_geoms(self.world)}
+        self._started = False  # set by a completed reset
 
     def _make_observation_space(self) -> spaces.Dict:
         w, h = self.world.room.size
@@ -293,6 +302,7 @@ class CyeEnv(gym.Env):
             maxlen=self.trajectory_length
         )
         self._record()
+        self._started = True
         return self._observation(), self._info(0.0, [])
 
     def step(self, action: object) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
@@ -521,12 +531,19 @@ class CyeEnv(gym.Env):
 
     # ------------------------------------------------------------------ unknown obstacles
     def _parse_obstacles(
-        self, raw: object, room: W.Room
+        self, raw: object, room: W.Room, name: str = "options['obstacles']", first: int = 0
     ) -> list[tuple[float, float, float, float]]:
+        """Validate boxes given as {x, y[, half_x, half_y]} dicts or 4-sequences; errors name
+        the box as ``name[first + i]``."""
         out = []
         if not isinstance(raw, list | tuple):
-            raise ValueError(f"options['obstacles'] must be a list, got {type(raw).__name__}")
-        for i, ob in enumerate(raw):
+            raise ValueError(f"{name} must be a list, got {type(raw).__name__}")
+        for i, ob in enumerate(raw, start=first):
+            if isinstance(ob, dict) and set(ob) - _OBSTACLE_KEYS:
+                raise ValueError(
+                    f"{name}[{i}] has unknown key(s) {sorted(map(str, set(ob) - _OBSTACLE_KEYS))}"
+                    f"; known: {sorted(_OBSTACLE_KEYS)}"
+                )
             try:
                 if isinstance(ob, dict):
                     vals = (ob["x"], ob["y"], ob.get("half_x", 0.15), ob.get("half_y", 0.15))
@@ -535,21 +552,23 @@ class CyeEnv(gym.Env):
                 x, y, hx, hy = (float(v) for v in vals)
             except (KeyError, TypeError, ValueError):
                 raise ValueError(
-                    f"options['obstacles'][{i}] must be {{x, y[, half_x, half_y]}} "
+                    f"{name}[{i}] must be {{x, y[, half_x, half_y]}} "
                     f"or (x, y, half_x, half_y), got {ob!r}"
                 ) from None
             if not all(math.isfinite(v) for v in (x, y, hx, hy)):
-                raise ValueError(f"options['obstacles'][{i}] must be finite, got {ob!r}")
+                raise ValueError(f"{name}[{i}] must be finite, got {ob!r}")
             if not (0 <= x <= room.size[0] and 0 <= y <= room.size[1]):
                 raise ValueError(
-                    f"options['obstacles'][{i}] at ({x}, {y}) is outside the room "
+                    f"{name}[{i}] at ({x}, {y}) is outside the room "
                     f"[0, {room.size[0]}] x [0, {room.size[1]}]"
                 )
             if not (0.02 <= hx <= 1.0 and 0.02 <= hy <= 1.0):
-                raise ValueError(f"options['obstacles'][{i}] half sizes must be in [0.02, 1.0] m")
+                raise ValueError(f"{name}[{i}] half sizes must be in [0.02, 1.0] m")
             out.append((x, y, hx, hy))
-        if len(out) > self.max_unknown_obstacles:
-            raise ValueError(f"at most {self.max_unknown_obstacles} obstacles, got {len(out)}")
+        if first + len(out) > self.max_unknown_obstacles:
+            raise ValueError(
+                f"at most {self.max_unknown_obstacles} obstacles, got {first + len(out)}"
+            )
         return out
 
     def _parse_start(self, raw: object, room: W.Room) -> tuple[float, float, float] | None:
@@ -599,8 +618,80 @@ class CyeEnv(gym.Env):
 
     @property
     def unknown_obstacles(self) -> list[tuple[float, float, float, float]]:
-        """The boxes (x, y, half_x, half_y) placed this episode that the robot's map lacks."""
+        """The boxes (x, y, half_x, half_y) in the room now that the robot's map lacks."""
         return list(self._unknown)
+
+    def set_obstacles(self, obstacles: list[Any] | tuple[Any, ...]) -> None:
+        """Replace every unknown obstacle now, mid-episode (a box dropped on the robot's path,
+        a person stepping in front of it); ``[]`` removes them all.
+
+        `obstacles` is what ``reset(options={"obstacles": ...})`` takes: a list of
+        {x, y[, half_x, half_y]} dicts (half sizes default to 0.15 m) or (x, y, half_x,
+        half_y) tuples, at most `max_unknown_obstacles`. Everything is validated first: bad
+        input raises ValueError naming the box and leaves the world as it was. A new or
+        moved box must be at least `OBSTACLE_CLEARANCE` m clear of the robot's chassis and
+        wagon where they stand now (one inside the robot would blow up the contact solver);
+        a box already in place is not re-checked, so the robot may be pushing against it.
+
+        The simulation sees the change at once (contacts, collision sensors, rangefinders,
+        rendering); the robot does not: its known map and planner are not told, so the
+        bumper finds the box as it would find any unknown obstacle, and bump marks stay on
+        the robot's map after the box is gone. No randomness is used; the next `reset`
+        places the obstacles its options say, as always.
+        """
+        if not self._started:
+            raise RuntimeError("call reset() before set_obstacles()")
+        boxes = self._parse_obstacles(obstacles, self.world.room, name="obstacles")
+        self._check_clear_of_robot(boxes, "obstacles")
+        self._place_obstacles(boxes)
+
+    def add_obstacle(self, x: float, y: float, half_x: float = 0.15, half_y: float = 0.15) -> None:
+        """Add one unknown box (x, y, half_x, half_y) to those in the room now; the same
+        checks and effects as `set_obstacles`, and ValueError when every slot is taken."""
+        if not self._started:
+            raise RuntimeError("call reset() before add_obstacle()")
+        n = len(self._unknown)
+        if n >= self.max_unknown_obstacles:
+            raise ValueError(
+                f"all {self.max_unknown_obstacles} unknown-obstacle slots are taken; "
+                "remove one first (set_obstacles, clear_obstacles)"
+            )
+        box = self._parse_obstacles([(x, y, half_x, half_y)], self.world.room, "obstacles", n)
+        self._check_clear_of_robot(box, "obstacles", first=n)
+        self._place_obstacles(self._unknown + box)
+
+    def clear_obstacles(self) -> None:
+        """Remove every unknown obstacle now (the same as ``set_obstacles([])``)."""
+        self.set_obstacles([])
+
+    def _check_clear_of_robot(
+        self, boxes: list[tuple[float, float, float, float]], name: str, first: int = 0
+    ) -> None:
+        """Raise ValueError if a box not already in place would touch the robot as it stands."""
+        new = [(i, b) for i, b in enumerate(boxes, start=first) if b not in self._unknown]
+        if not new:
+            return
+        scratch = self._scratch
+        scratch.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(self.model, scratch)
+        for i, box in new:
+            g = W.box_overlaps_robot(self.world, scratch, box, OBSTACLE_CLEARANCE)
+            if g is not None:
+                part = "wagon" if self._robot_body[g] == self.world.body("wagon") else "chassis"
+                geom = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)
+                x, y, hx, hy = box
+                rx, ry, _ = self._true_pose()
+                raise ValueError(
+                    f"{name}[{i}] at ({x:.2f}, {y:.2f}) with half sizes ({hx:.2f}, {hy:.2f}) "
+                    f"would overlap the robot's {part} ({geom}); the robot is at "
+                    f"({rx:.2f}, {ry:.2f}): keep boxes {OBSTACLE_CLEARANCE} m clear of it"
+                )
+
+    def _place_obstacles(self, boxes: list[tuple[float, float, float, float]]) -> None:
+        """Move the slots to `boxes` and recompute what depends on them (no validation)."""
+        W.place_unknown_obstacles(self.world, self.data, boxes)
+        self._unknown = list(boxes)
+        mujoco.mj_forward(self.model, self.data)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

@@ -3,8 +3,9 @@
 The room file is data: walls are derived from its size, furniture is a list of boxes, cylinders
 and chairs. Obstacles that are *not* on the robot's known map (the paper's scenario 1) live in a
 fixed number of mocap "slots" parked outside the room; `place_unknown_obstacles` moves and
-resizes them at reset without recompiling. The known 2-D occupancy map is derived from the
-compiled model's geoms (`known_occupancy`), never written by hand.
+resizes them (at reset, or mid-episode through `CyeEnv.set_obstacles`) without recompiling.
+The known 2-D occupancy map is derived from the compiled model's geoms (`known_occupancy`),
+never written by hand.
 """
 
 from __future__ import annotations
@@ -358,3 +359,56 @@ def place_unknown_obstacles(
         else:
             data.mocap_pos[mocap] = (-10.0 - k, -10.0, PARKED_Z)
         data.mocap_quat[mocap] = (1.0, 0.0, 0.0, 0.0)
+
+
+def robot_geoms(world: World) -> list[int]:
+    """Ids of the robot's collidable geoms (chassis, wheels, caster, wagon)."""
+    model = world.model
+    root = world.body("cye")
+    return [
+        g
+        for g in range(model.ngeom)
+        if model.body_rootid[model.geom_bodyid[g]] == root
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+
+
+def box_overlaps_robot(
+    world: World,
+    data: mujoco.MjData,
+    box: tuple[float, float, float, float],
+    margin: float = 0.0,
+) -> int | None:
+    """The first robot geom whose floor footprint overlaps `box` (x, y, half_x, half_y) grown
+    by `margin`, or None. Reads `data.geom_xpos/xmat`, so run `mj_kinematics` first.
+
+    A separating-axis test in the plane between the axis-aligned box and each geom's bounding
+    box (`geom_aabb`) projected onto the floor: exact for boxes, a little generous for the
+    wheels and caster. Unknown obstacles are 0.4 m tall, so every robot part is in their height.
+    """
+    model = world.model
+    x, y, hx, hy = box
+    lo = np.array([x - hx - margin, y - hy - margin])
+    hi = np.array([x + hx + margin, y + hy + margin])
+    signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+    box_corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+    for g in robot_geoms(world):
+        rot = data.geom_xmat[g].reshape(3, 3)
+        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        corners = (data.geom_xpos[g] + (centre + signs * half) @ rot.T)[:, :2]
+        if corners[:, 0].max() < lo[0] or corners[:, 0].min() > hi[0]:
+            continue
+        if corners[:, 1].max() < lo[1] or corners[:, 1].min() > hi[1]:
+            continue
+        separated = False
+        for axis in rot[:2, :].T:  # the floor projections of the geom's own axes
+            if math.hypot(axis[0], axis[1]) < 1e-9:
+                continue
+            normal = np.array([-axis[1], axis[0]])
+            a, b = corners @ normal, box_corners @ normal
+            if a.max() < b.min() or a.min() > b.max():
+                separated = True
+                break
+        if not separated:
+            return g
+    return None

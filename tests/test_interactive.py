@@ -78,3 +78,28 @@ def test_blank_lines_do_nothing(tmp_path, line):
     s = InteractiveSession(out=tmp_path, symbols=True, write_map=False)
     assert s.handle(line) == []
     s.env.close()
+
+
+def test_box_drops_and_clears_unknown_boxes_without_advancing_the_clock(tmp_path):
+    s = InteractiveSession(out=tmp_path, symbols=True, write_map=False)
+    env = s.env.unwrapped
+    assert "box 2.5 1.0" in "\n".join(s.handle("help"))
+    t = s.agent.now
+    out = s.handle("box 2.5 1.0")
+    assert out[0].startswith("dropped a 0.30 x 0.30 m box at (2.50, 1.00)"), out
+    assert "[t=" in out[1]  # then the stack, as after every command
+    assert s.handle("box 4 1.2 0.1 0.4")[0].endswith("(2 in the room)")
+    assert env.unknown_obstacles == [(2.5, 1.0, 0.15, 0.15), (4.0, 1.2, 0.1, 0.4)]
+    dx, dy, _ = env.world.room.dock  # the robot stands on its dock
+    (err,) = s.handle(f"box {dx} {dy}")
+    assert err.startswith("! can't drop a box there:") and "overlap the robot's chassis" in err
+    (err,) = s.handle("box 9 1")
+    assert "outside the room" in err
+    for line in ("box here", "box 1 2 0.3", "go there + box 1 2"):
+        (err,) = s.handle(line)
+        assert err.startswith("! can't read") and "'box X Y'" in err, err
+    assert len(env.unknown_obstacles) == 2 and s.agent.now == t
+    assert s.handle("box  CLEAR")[0] == "took 2 box(es) away"
+    assert env.unknown_obstacles == []
+    assert s.handle("box clear")[0] == "there was no box"
+    s.env.close()
