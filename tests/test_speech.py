@@ -211,3 +211,55 @@ def test_live_fusion_of_speech_and_waive(rec):
     ev += eng.flush()
     assert [e.kind for e in ev] == ["task", "merged"]
     assert requests(ev)[0].params["direction"] == pytest.approx(0.2)
+
+
+def _stream_words(rec, x, chunk=3200):
+    """Feed 16 kHz samples `x` in `chunk`s: [(word, time the chunk ended, early)]."""
+    st = rec.stream(16000)
+    out = []
+    for i in range(0, len(x), chunk):
+        out += [(w.name, (i + chunk) / 16000, bool(w.params.get("early")))
+                for w in st.feed(x[i : i + chunk])]  # fmt: skip
+    out += [(w.name, len(x) / 16000, bool(w.params.get("early"))) for w in st.close()]
+    return out
+
+
+@pytest.fixture(scope="module")
+def early_rec():
+    return SphinxRecognizer(pad=0.15, merge_gap=0.25, early_words=["stop"])
+
+
+@pytest.mark.parametrize("text,voice,rate", [("stop", "en-us", 175), ("stop", "en+f2", 200),
+                                             ("robot stop", "en-us+f2", 150)])
+def test_an_early_word_is_reported_as_soon_as_it_is_heard(rec, early_rec, text, voice, rate):
+    """A Stop cannot wait for the endpointer and the post-roll: "stop" comes out of the
+    stream in the 0.2 s chunk where it has just ended, not ~0.3 s later, and only once."""
+    y, truth = spoken(text, voice, rate, snr=30, seed=1)
+    end = truth[-1][2]
+    late = [t for w, t, _ in _stream_words(rec, y) if w == "stop"]
+    early = [(t, e) for w, t, e in _stream_words(early_rec, y) if w == "stop"]
+    assert len(early) == 1 and early[0][1], early
+    assert early[0][0] - end <= 0.3 and early[0][0] < late[0], (early, late, end)
+
+
+def test_early_words_leave_other_commands_alone(early_rec):
+    """The early path answers only a piece of speech that is an early word: other commands
+    come out whole, once, in order, with no early word among them."""
+    texts = ["yellow robot go there", "execute program six", "go home", "stop", "cover area"]
+    parts = [np.zeros(8000, np.int16)]
+    for t in texts:
+        parts += [to_model_rate(*(lambda s: (s.samples, s.sample_rate))(synthesize(t))),
+                  np.zeros(12000, np.int16)]
+    got = _stream_words(early_rec, np.concatenate(parts))
+    said = " ".join(w for w, _, _ in got).replace("go to", "go").replace("goto", "go")
+    assert said == " ".join(texts)
+    assert [w for w, _, e in got if e] == ["stop"]
+
+
+def test_early_words_must_be_in_the_dictionary():
+    with pytest.raises(ValueError, match="early_words"):
+        SphinxRecognizer(early_words=["halt"])
+    with pytest.raises(ValueError, match="early_words"):
+        SphinxRecognizer(early_words="stop")
+    with pytest.raises(ValueError, match="early_max"):
+        SphinxRecognizer(early_words=["stop"], early_max=-1.0)

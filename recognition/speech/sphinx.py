@@ -18,6 +18,21 @@ Set-up found by probing pocketsphinx 5.1.1 on espeak-ng audio (see bench/speech.
   of a 0.3 s window, as 0.9 misses short words such as "stop") cuts a stream or a long
   recording into utterances, pieces less than 0.4 s apart are joined, and each is decoded with
   0.3 s of context either side.
+- a live stream can also report *early words* (``early_words``, e.g. "stop"): the endpointer
+  declares an utterance over only after most of its 0.3 s window is quiet, and the stream then
+  waits for the post-roll, so a word is ready ~0.3-0.5 s after it was said. A Stop cannot wait
+  that long (the agent must brake within 0.3 s). So while a piece of speech is still short
+  (``early_max``) and the last ``early_silence`` of audio is quiet by the VAD's frame-by-frame
+  decision, the piece heard so far is decoded at once; if the grammar's best sentence is an
+  early word (optionally addressed, "robot stop") it is reported then, marked
+  ``params["early"]``. The regular decode of the same speech later does not report words
+  overlapping it again (its other words, if any, are). An early word is never taken back: a
+  false Stop is safe, a late one is not; for the same reason ``early_confidence`` is 0 by
+  default, as fusion obeys a Stop even in a rejected utterance (espeak's bare "stop" often
+  scores below the phone loop, confidence ~0, though the grammar decodes it right). Measured
+  on 4 espeak-ng voices x 3 rates, "stop" / "robot stop" at 30 dB SNR in 0.2 s chunks: ready
+  0.14 s after its audible end (median; max 0.28 s) against 0.33 s (max 0.46 s) without; no
+  early word fired on 80 out-of-grammar utterances nor on 184 other commands.
 
 Each word's confidence combines how far its frames score below the best senones (a per-frame
 acoustic score) with how much better the grammar path explains the utterance than a free
@@ -30,7 +45,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -79,6 +94,11 @@ class Utterance:
     acoustic: float = 0.0  # the lowest word's per-frame acoustic score
     garbage_ratio: float = math.nan
     decode_seconds: float = 0.0
+    early: bool = False  # decoded by the early-word path of a stream
+
+
+#: Words that address the robot before a command (the grammar's <address>).
+ADDRESS_WORDS = frozenset({"yellow", "green", "robot", "cye"})
 
 
 @dataclass
@@ -93,6 +113,10 @@ class _Config:
     topn: int = 8
     seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
+    early_words: frozenset[str] = frozenset()
+    early_silence: float = 0.02
+    early_max: float = 2.0
+    early_confidence: float = 0.0
 
 
 class SphinxRecognizer:
@@ -120,6 +144,10 @@ class SphinxRecognizer:
         cmn: str = "batch",
         topn: int = 8,
         seed: int = 0,
+        early_words: Sequence[str] = (),
+        early_silence: float = 0.02,
+        early_max: float = 2.0,
+        early_confidence: float = 0.0,
         **decoder_options: Any,
     ) -> None:
         import pocketsphinx  # noqa: F401  (fail early with a clear ImportError)
@@ -128,11 +156,18 @@ class SphinxRecognizer:
             raise ValueError(f"cmn must be 'batch' or 'live', got {cmn!r}")
         if vad_mode not in (0, 1, 2, 3):
             raise ValueError(f"vad_mode must be 0-3, got {vad_mode!r}")
-        for name, v in (("noise_floor", noise_floor), ("pad", pad), ("merge_gap", merge_gap)):
-            if not (math.isfinite(v) and v >= 0):
+        for name, v in (("noise_floor", noise_floor), ("pad", pad), ("merge_gap", merge_gap),
+                        ("early_silence", early_silence), ("early_max", early_max),
+                        ("early_confidence", early_confidence)):
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if isinstance(early_words, str):
+            raise ValueError(f"early_words must be a list of words, got the string "
+                             f"{early_words!r}")
         self.cfg = _Config(noise_floor, vad_mode, pad, merge_gap, max_utterance, garbage_model,
-                           cmn, topn, seed, dict(decoder_options))  # fmt: skip
+                           cmn, topn, seed, dict(decoder_options), frozenset(early_words),
+                           float(early_silence), float(early_max),
+                           float(early_confidence))  # fmt: skip
         self.grammar_path = Path(grammar) if grammar is not None else GRAMMAR_PATH
         self.dictionary_path = Path(dictionary) if dictionary is not None else DICTIONARY_PATH
         try:
@@ -146,6 +181,10 @@ class SphinxRecognizer:
             for line in self.dictionary_path.read_text(encoding="utf-8").splitlines()
             if line.strip()
         )
+        unknown = sorted(self.cfg.early_words - self.vocabulary)
+        if unknown:
+            raise ValueError(f"early_words {unknown} are not in the dictionary "
+                             f"{self.dictionary_path.name}")
         self._decoder = self._make_decoder()
         self._garbage = self._make_garbage() if garbage_model else None
         self._next_utterance = 0
@@ -408,6 +447,18 @@ class SpeechStream:
         self._todo: list[tuple[float, float]] = []  # finished segments awaiting post-roll
         self.utterances: list[Utterance] = []
         self.closed = False
+        # early words (module doc): a frame-by-frame VAD for the trailing quiet, the pieces
+        # already reported early, and the words reported (to drop from the regular decode)
+        self._vad: Any = None
+        if rec.cfg.early_words:
+            import pocketsphinx as ps
+
+            # 10 ms frames (the endpointer's are 30 ms): the end of a word is seen sooner
+            self._vad = ps.Vad(rec.cfg.vad_mode, SAMPLE_RATE, 0.01)
+        self._quiet = 0  # samples of quiet at the end of what was fed
+        self._early_pieces: set[float] = set()
+        self._early_tried: tuple[float, int] | None = None  # (piece, fed where quiet began)
+        self._early_words: list[Symbol] = []
 
     def feed(self, chunk: Any) -> list[Symbol]:
         """Add audio (numpy samples at the stream's rate, or raw int16 bytes); return the
@@ -444,12 +495,17 @@ class SpeechStream:
             a = self._fed - self._base
             frame = self._buf[a : a + self._fs].tobytes()
             speech = ep.process(frame) if len(frame) == ep.frame_bytes else ep.end_stream(frame)
+            if self._vad is not None and len(frame) == ep.frame_bytes:
+                vb = self._vad.frame_bytes
+                for i in range(0, len(frame) - vb + 1, vb):
+                    quiet = not self._vad.is_speech(frame[i : i + vb])
+                    self._quiet = self._quiet + vb // 2 if quiet else 0
             self._fed += min(self._fs, raw_end - self._fed)
             if speech is not None and not ep.in_speech:
                 self._add_segment(ep.speech_start, ep.speech_end)
         if final and ep.in_speech:
             self._add_segment(ep.speech_start, raw_end / SAMPLE_RATE)
-        words: list[Symbol] = []
+        words: list[Symbol] = self._early(raw_end) if self._vad is not None and not final else []
         pad = rec.cfg.pad
         wait = max(pad, rec.cfg.merge_gap)
         while self._todo:
@@ -466,7 +522,7 @@ class SpeechStream:
             seg = self._buf[a - self._base : min(b, raw_end) - self._base]
             u = rec._decode_segment(seg, self.t0 + a / SAMPLE_RATE)
             self.utterances.append(u)
-            words.extend(u.words)
+            words.extend(w for w in u.words if not self._reported_early(w))
         # keep enough history for the next segment's pre-roll and the longest utterance
         keep_from = self._fed - int((rec.cfg.max_utterance + 2 * pad + 1) * SAMPLE_RATE)
         if self._todo:
@@ -477,6 +533,48 @@ class SpeechStream:
             self._buf = self._buf[keep_from - self._base :]
             self._base = keep_from
         return words
+
+    def _early(self, raw_end: int) -> list[Symbol]:
+        """The early words of the piece of speech heard so far, if it is short, has just
+        gone quiet and is one of `early_words` (module doc); at most one decode per chunk."""
+        rec, ep = self.rec, self._ep
+        if ep.in_speech:
+            start = ep.speech_start
+        elif self._todo:
+            start = self._todo[-1][0]
+        else:
+            return []
+        now = raw_end / SAMPLE_RATE
+        cfg = rec.cfg
+        if (start in self._early_pieces or now - start > cfg.early_max
+                or self._quiet < cfg.early_silence * SAMPLE_RATE):
+            return []
+        tried = (start, raw_end - self._quiet)
+        if tried == self._early_tried:
+            return []  # this quiet stretch was decoded already (and was no early word)
+        self._early_tried = tried
+        a = max(self._base, int((start - cfg.pad) * SAMPLE_RATE))
+        next_id = rec._next_utterance
+        u = rec._decode_segment(self._buf[a - self._base : raw_end - self._base],
+                                self.t0 + a / SAMPLE_RATE)
+        names = [w.name for w in u.words]
+        if not (names and names[-1] in cfg.early_words
+                and all(n in ADDRESS_WORDS for n in names[:-1])
+                and min(w.confidence for w in u.words) >= cfg.early_confidence):
+            rec._next_utterance = next_id  # not an utterance of its own
+            return []
+        self._early_pieces.add(start)
+        u = replace(u, early=True,
+                    words=tuple(replace(w, params={**w.params, "early": True}) for w in u.words))
+        self.utterances.append(u)
+        self._early_words += u.words
+        return list(u.words)
+
+    def _reported_early(self, w: Symbol) -> bool:
+        """Whether `w` of a regular decode overlaps words already reported by the early
+        path: that stretch of audio has been answered, and the two decodes of it must not
+        both reach the user (a Stop and then a contradicting word)."""
+        return any(e.start < w.end and w.start < e.end for e in self._early_words)
 
 
 def pronunciations(words: Sequence[str], dictionary: str | Path = DICTIONARY_PATH) -> dict:
