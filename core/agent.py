@@ -102,7 +102,6 @@ __all__ = [
     "GloveFrames",
     "MultimodalAgent",
     "Understanding",
-    "agent_semantics",
     "UserInput",
     "default_fusion_config",
     "train_gesture_recognizer",
@@ -273,16 +272,8 @@ class AgentConfig:
     `library_path`: the program library file (models are saved beside it); `gesture_seed`:
     seed of the default gesture recogniser's training data.
 
-    `waive_duration` and `waive_gain` adjust the table's Waive -> Move rows when the agent
-    loads the default table (None keeps the table's value), and `waive_speed` bounds the speed
-    of the Moves made from Waives. The spotter reports a Waive when its stroke group ends, one
-    every ~1.3-2.5 s while the user keeps waiving (users differ), so the Move it makes must
-    last about that long to be renewed by the next one (with the table's 1.0 s the robot stops
-    between waives and the preempted task lurches on for a moment each time); and the hand's
-    stroke speed (0.7-2.5 m/s) taken 1:1 as the robot's speed saturates at the top speed, far
-    too fast to steer round a box with a command that takes ~2 s to arrive: 0.15 x the hand's
-    speed, kept within 0.15-0.3 m/s, is slow enough that a Waive that arrives late does not
-    put the robot into the furniture, and the same for slow and brisk wavers.
+    The Waive -> Move rows (a 2.5 s Move at 0.15 x the hand's speed, within 0.15-0.3 m/s)
+    are the table's own (assets/semantics.json says why).
     """
 
     sample_rate: int = 16000
@@ -295,30 +286,6 @@ class AgentConfig:
     suggest: bool = True
     library_path: str | os.PathLike[str] | None = None
     gesture_seed: int = 0
-    waive_duration: float | None = 2.5
-    waive_gain: float | None = 0.15
-    waive_speed: tuple[float, float] | None = (0.15, 0.3)
-
-
-def agent_semantics(config: AgentConfig) -> Semantics:
-    """The semantics table the agent uses: `config.semantics`, or the packaged Table 2 with
-    the config's Waive adjustments (see `AgentConfig`)."""
-    if config.semantics is not None:
-        return config.semantics
-    if config.waive_duration is None and config.waive_gain is None:
-        return load_semantics()
-    import json
-
-    from cye.intention.semantics import DEFAULT_PATH
-
-    data = json.loads(DEFAULT_PATH.read_text(encoding="utf-8"))
-    if config.waive_duration is not None:
-        data["defaults"]["waive_duration"] = float(config.waive_duration)
-    if config.waive_gain is not None:
-        for e in data["entries"]:
-            if e.get("heading") == "world" and e.get("params", {}).get("v") == "W.speed":
-                e["params"]["v"] = f"W.speed * {float(config.waive_gain)!r}"
-    return load_semantics(data)
 
 
 # ----------------------------------------------------------------------------- gesture models
@@ -430,7 +397,7 @@ class MultimodalAgent(gym.Wrapper):
         super().__init__(env)
         self.config = config if config is not None else AgentConfig()
         cfg = self.config
-        self.semantics = agent_semantics(cfg)
+        self.semantics = cfg.semantics if cfg.semantics is not None else load_semantics()
         if library is None:
             library = (ProgramLibrary.open(cfg.library_path) if cfg.library_path is not None
                        else ProgramLibrary())
@@ -550,19 +517,16 @@ class MultimodalAgent(gym.Wrapper):
             fusion_events += self._fusion.push(s)
         fusion_events += self._fusion.advance(now)
         requests: list[TaskRequest] = []
-        adjusted: dict[int, TaskRequest] = {}
-        for k, e in enumerate(fusion_events):
+        for e in fusion_events:
             if e.kind == "task" and e.request is not None:
-                req = adjusted[k] = self._assist_speed(e.request)
-                requests.append(req)
-                exec_events += ex.submit(req)
+                requests.append(e.request)
+                exec_events += ex.submit(e.request)
 
         lines = _heard_lines(symbols)
-        for k, e in enumerate(fusion_events):
-            if k in adjusted:
-                req = adjusted[k]
-                lines.append(f"understood {_fmt_request(req)} from "
-                             + " + ".join(_fmt_symbol(s) for s in req.sources))
+        for e in fusion_events:
+            if e.kind == "task" and e.request is not None:
+                lines.append(f"understood {_fmt_request(e.request)} from "
+                             + " + ".join(_fmt_symbol(s) for s in e.request.sources))
             elif e.kind == "rejected":
                 lines.append(f"! not understood: {e.reason}")
             elif e.kind == "merged":
@@ -590,22 +554,6 @@ class MultimodalAgent(gym.Wrapper):
         info = dict(info)
         info["understanding"] = u
         return obs, 0.0, terminated, truncated, info
-
-    def _assist_speed(self, req: TaskRequest) -> TaskRequest:
-        """A Move made from a Waive with its speed kept within `AgentConfig.waive_speed`."""
-        band = self.config.waive_speed
-        if band is None or req.task != "move" or "v" not in req.params:
-            return req
-        if not any(s.kind == "gesture" and s.name == "waive" for s in req.sources):
-            return req
-        v = float(req.params["v"])
-        lo, hi = band
-        mag = min(max(abs(v), lo), hi)
-        if mag == abs(v):
-            return req
-        params = dict(req.params)
-        params["v"] = math.copysign(mag, v) if v != 0 else mag
-        return TaskRequest(req.task, params, req.priority, req.time, req.sources)
 
     # ------------------------------------------------------------------ recognition
     def _recognise(self, inp: UserInput, t_start: float, now: float) -> list[Symbol]:

@@ -18,7 +18,9 @@ field. The file holds:
   whole phrase); ``window`` picks the fusion time window; ``params`` maps each parameter to a
   JSON literal or an expression: a reference (``P.x``, ``direction.angle``,
   ``defaults.move_speed``) or a product of references and numbers (``a * b``);
-  ``"heading": "world"`` marks a ``direction`` given in the world frame (a Waive's).
+  ``"heading": "world"`` marks a ``direction`` given in the world frame (a Waive's);
+  ``bounds`` keeps a parameter's magnitude within ``[lo, hi]`` (numbers or ``defaults.*``
+  references; the sign is kept), e.g. a Waive's speed.
 
 Tasks are the primitive kinds of Table 3 (`cye.types`: ``stop``, ``goto``, ``gohome``,
 ``area_coverage``, ``vacuum``, ``move``, ``turn``) plus the program tasks of Table 2
@@ -124,6 +126,7 @@ class Entry:
     window: str = "none"
     heading: str = "robot"
     table2: str = ""
+    bounds: Mapping[str, tuple[Any, Any]] = field(default_factory=dict)
 
     @property
     def speech(self) -> bool:
@@ -211,7 +214,15 @@ class Semantics:
                     value = value * _as_number(v, f"{head}.{attr}")
             if not skip:
                 out[name] = value
+        for name, (lo, hi) in entry.bounds.items():
+            if name in out:
+                v = _as_number(out[name], f"params.{name}")
+                mag = min(max(abs(v), self._bound(lo)), self._bound(hi))
+                out[name] = math.copysign(mag, v) if v != 0 else mag
         return out
+
+    def _bound(self, b: Any) -> float:
+        return float(self.defaults[b.partition(".")[2]]) if isinstance(b, str) else float(b)
 
 
 def _as_number(v: Any, what: str) -> float:
@@ -429,7 +440,7 @@ class _Validator:
             raise self.fail(f"entries[{i}]: missing 'id'")
         at = f"entry {eid!r}"
         known = {"id", "table2", "task", "priority", "words", "gestures", "window", "heading",
-                 "params"}  # fmt: skip
+                 "params", "bounds"}  # fmt: skip
         extra = set(raw) - known
         if extra:
             raise self.fail(f"{at}: unknown key(s) {sorted(extra)}")
@@ -514,6 +525,7 @@ class _Validator:
         self.check_params(at, task, params, tokens, slots, defaults, classes, gestures)
         if heading == "world" and "direction" not in params:
             raise self.fail(f"{at}: heading 'world' needs a 'direction' parameter")
+        bounds = self.bounds(at, raw.get("bounds", {}), params, defaults)
         return Entry(
             id=eid,
             task=task,
@@ -525,7 +537,33 @@ class _Validator:
             window=window,
             heading=heading,
             table2=str(raw.get("table2", "")),
+            bounds=MappingProxyType(bounds),
         )
+
+    def bounds(self, at: str, raw: Any, params: Mapping[str, Any],
+               defaults: Mapping[str, float]) -> dict[str, tuple[Any, Any]]:
+        """An entry's ``bounds``: {param: [lo, hi]}, each a number >= 0 or ``defaults.*``."""
+        out: dict[str, tuple[Any, Any]] = {}
+        for name, pair in self.mapping(raw, f"{at}: bounds").items():
+            if name not in params:
+                raise self.fail(f"{at}: bounds.{name}: the entry has no parameter {name!r}")
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise self.fail(f"{at}: bounds.{name} must be [lo, hi]")
+            values = []
+            for b in pair:
+                if isinstance(b, str) and b.startswith("defaults."):
+                    if b.partition(".")[2] not in defaults:
+                        raise self.fail(f"{at}: bounds.{name}: no default {b[9:]!r}")
+                    values.append(float(defaults[b.partition(".")[2]]))
+                elif isinstance(b, int | float) and not isinstance(b, bool):
+                    values.append(self.number(b, f"{at}: bounds.{name}"))
+                else:
+                    raise self.fail(f"{at}: bounds.{name}: {b!r} is neither a number nor "
+                                    "a defaults.* reference")
+            if not 0 <= values[0] <= values[1]:
+                raise self.fail(f"{at}: bounds.{name} must have 0 <= lo <= hi, got {values}")
+            out[name] = (pair[0], pair[1])
+        return out
 
     def check_params(
         self,

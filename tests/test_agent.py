@@ -12,7 +12,6 @@ from cye.agent import (
     MultimodalAgent,
     Understanding,
     UserInput,
-    agent_semantics,
     update_program_model,
 )
 from cye.execution import PoseRecorder
@@ -187,15 +186,6 @@ def test_glove_frames_are_validated():
         GloveFrames(np.arange(3) / 60, left=np.zeros((2, 28)))
     with pytest.raises(TypeError):
         MultimodalAgent(gym.make("cye/Interactive-v0")).step(42)
-
-
-def test_the_agent_adjusts_the_waive_rows_of_table_2():
-    sem = agent_semantics(AgentConfig())
-    assert sem.defaults["waive_duration"] == 2.5
-    assert sem.entry("move.waive").params["v"] == "W.speed * 0.15"
-    plain = agent_semantics(AgentConfig(waive_duration=None, waive_gain=None))
-    assert plain.defaults["waive_duration"] == 1.0
-    assert plain.entry("move.waive").params["v"] == "W.speed"
 
 
 def _record(program, prims, mode, segments):

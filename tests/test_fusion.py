@@ -1,5 +1,6 @@
 """Fusion of timed words and gestures into task requests (Table 2, §4.1 scenarios)."""
 
+import json
 import math
 
 import pytest
@@ -94,24 +95,41 @@ def test_go_or_move_with_direction(sem, text, v_sign, direction):
 
 
 def test_waive_alone_is_move_in_robot_frame():
-    w = gesture("waive", 1.0, direction=1.0, speed=0.4)
+    w = gesture("waive", 1.0, direction=1.0, speed=1.6)
     (r,) = tasks([w], pose=Pose(0, 0, 0.7))
     m = to_primitive(r)
-    assert m.v == pytest.approx(0.4) and m.direction == pytest.approx(0.3)
+    assert m.v == pytest.approx(0.15 * 1.6) and m.direction == pytest.approx(0.3)
 
 
 def test_waive_behind_the_robot_backs_up():
-    w = gesture("waive", 1.0, direction=math.pi, speed=0.4)  # robot faces +x, waive toward -x
+    w = gesture("waive", 1.0, direction=math.pi, speed=1.6)  # robot faces +x, waive toward -x
     (r,) = tasks([w], pose=Pose(0, 0, 0.0))
-    assert r.params["v"] == pytest.approx(-0.4) and abs(r.params["direction"]) < 1e-9
+    assert r.params["v"] == pytest.approx(-0.24) and abs(r.params["direction"]) < 1e-9
     (r,) = tasks([w], pose=Pose(0, 0, 0.0), reverse_behind=False)
-    assert r.params["v"] == pytest.approx(0.4) and abs(r.params["direction"]) == pytest.approx(
+    assert r.params["v"] == pytest.approx(0.24) and abs(r.params["direction"]) == pytest.approx(
         math.pi
     )
 
 
-def test_waive_speed_is_clipped_to_the_robot(sem):
-    (r,) = tasks([gesture("waive", 0.0, direction=0.0, speed=3.0)])
+def test_waive_speed_is_a_fraction_of_the_hands_within_the_tables_bounds(sem):
+    """Table 2's Waive row: v = waive_gain x the hand's speed, kept within
+    [waive_min_speed, waive_max_speed] (assets/semantics.json says why)."""
+    d = sem.defaults
+    for speed, want in ((3.0, d["waive_max_speed"]), (0.2, d["waive_min_speed"]),
+                        (1.5, d["waive_gain"] * 1.5), (0.0, d["waive_min_speed"])):
+        (r,) = tasks([gesture("waive", 0.0, direction=0.0, speed=speed)])
+        assert r.params["v"] == pytest.approx(want), speed
+        assert r.params["duration"] == d["waive_duration"]
+
+
+def test_a_bounded_parameter_stays_under_the_robots_limit():
+    from cye.intention.semantics import DEFAULT_PATH, load_semantics
+
+    data = json.loads(DEFAULT_PATH.read_text(encoding="utf-8"))
+    data["defaults"]["waive_max_speed"] = 5.0
+    sem = load_semantics(data)
+    (r,) = requests(FusionEngine(semantics=sem).process(
+        [gesture("waive", 0.0, direction=0.0, speed=100.0)], pose=POSE))
     assert r.params["v"] == pytest.approx(sem.limits["max_speed"])
 
 

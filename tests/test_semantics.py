@@ -136,6 +136,16 @@ BAD = {
     "uneven class": (lambda d: d["classes"]["side"].update(up={}), "same attributes"),
     "unknown limit": (lambda d: d["limits"].update(warp=9), "unknown limit"),
     "address clash": (lambda d: d["address"]["others"].append(["robot"]), "both self"),
+    "bounds of no param": (lambda d: _entry(d, "move.waive")["bounds"].update(omega=[0, 1]),
+                           "no parameter 'omega'"),  # fmt: skip
+    "bounds not a pair": (lambda d: _entry(d, "move.waive")["bounds"].update(v=[0.1]),
+                          r"\[lo, hi\]"),  # fmt: skip
+    "bounds reversed": (lambda d: _entry(d, "move.waive")["bounds"].update(v=[0.3, 0.1]),
+                        "lo <= hi"),  # fmt: skip
+    "bounds unknown default": (lambda d: _entry(d, "move.waive")["bounds"].update(
+        v=["defaults.nope", 0.3]), "no default"),  # fmt: skip
+    "bounds not a number": (lambda d: _entry(d, "move.waive")["bounds"].update(v=["x", 0.3]),
+                            "neither a number"),  # fmt: skip
 }
 
 
