@@ -36,6 +36,9 @@ HALF_WIDTH = 0.205
 NOZZLE_OFFSET = 0.125 + 0.265  # from the axle centre back to the nozzle, along the wagon
 
 UNKNOWN_SLOT_PREFIX = "unknown_obstacle_"
+#: Half extents (m) of the robot's outline in its frame, chassis and tyres: range beams start
+#: on it, so a reading is the free distance from the robot's edge.
+BEAM_OUTLINE = (0.13, 0.215)
 PARKED_Z = -2.0  # unused slots wait below the floor, out of every contact
 
 
@@ -260,10 +263,14 @@ def build_world(
         chassis = spec.body("cye")
         for k, ang in enumerate(np.linspace(-math.pi / 2, math.pi / 2, n_range_beams)):
             name = f"range_{k}"
-            # a rangefinder measures along its site's +z axis: point it along `ang` in the plane
+            # a rangefinder measures along its site's +z axis: point it along `ang` in the
+            # plane, from where the beam leaves the robot's outline (chassis and tyres): MuJoCo
+            # skips only the site's own body, so a beam starting inside would see the tyres
+            c, s_ = math.cos(ang), math.sin(ang)
+            r = min(BEAM_OUTLINE[0] / max(abs(c), 1e-9), BEAM_OUTLINE[1] / max(abs(s_), 1e-9))
             chassis.add_site(
                 name=name,
-                pos=[0.11 * math.cos(ang), 0.11 * math.sin(ang), 0.09],
+                pos=[r * c, r * s_, 0.09],
                 zaxis=[math.cos(ang), math.sin(ang), 0.0],
             )
             spec.add_sensor(

@@ -139,6 +139,19 @@ def test_optional_coverage_map_and_range_observations():
     assert env.observation_space.contains(obs)
 
 
+def test_range_beams_measure_the_free_distance_from_the_robots_edge():
+    """In the empty 6 x 5 m room the side beams see the walls, not the robot's own tyres."""
+    from cye.envs.world import BEAM_OUTLINE
+
+    env = gym.make("cye/Interactive-v0", room="empty_room", range_sensors=True).unwrapped
+    obs, _ = env.reset(seed=0, options={"start": (3.0, 2.0, 0.0)})
+    x, y, _ = obs["pose"]
+    right, front, left = obs["range"][0], obs["range"][2], obs["range"][4]
+    assert right == pytest.approx(2.0 - BEAM_OUTLINE[1], abs=0.03)
+    assert left == pytest.approx(5.0 - 2.0 - BEAM_OUTLINE[1], abs=0.03)
+    assert front == pytest.approx(6.0 - 3.0 - BEAM_OUTLINE[0], abs=0.03)
+
+
 def test_vacuum_reward_is_newly_cleaned_area():
     env = gym.make("cye/Vacuum-v0", room="empty_room").unwrapped
     env.reset(seed=0)

@@ -11,6 +11,7 @@ import pytest
 from conftest import run_until_done
 
 from cye.envs import world as W
+from cye.envs.world import BEAM_OUTLINE
 from cye.types import Continue, Move
 
 START = (2.0, 2.5, 0.0)  # empty room, facing +x; the chassis' front is at x = 2.125
@@ -66,9 +67,10 @@ def test_the_simulator_sees_a_new_box_at_once():
     env.set_obstacles([AHEAD])
     slot = env.world.unknown_geoms[0]
     assert np.allclose(env.data.geom_xpos[slot][:2], (2.6, 2.5))  # what the renderer draws
-    assert env.data.sensordata[centre] == pytest.approx(2.5 - 2.11, abs=0.01)  # beam at 0.11 m
+    edge = START[0] + BEAM_OUTLINE[0]  # the beams start on the robot's outline
+    assert env.data.sensordata[centre] == pytest.approx(2.5 - edge, abs=0.01)
     env.set_obstacles([{**AHEAD, "x": 3.6}])  # moved
-    assert env.data.sensordata[centre] == pytest.approx(3.5 - 2.11, abs=0.01)
+    assert env.data.sensordata[centre] == pytest.approx(3.5 - edge, abs=0.01)
     env.close()
 
 
