@@ -224,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="drive the agent from the terminal: commands, WAV files, floor positions",
         description="One command per line: spoken commands typed ('program one'), WAV file "
         "paths, 'point X Y', 'point X1 Y1 and X2 Y2', 'waive DEG [xN]', 'fists', '+' to "
-        "join, 'wait S', 'run', 'stack', 'help', 'quit'. Writes OUT/map.png after each.",
+        "join, 'box X Y' / 'box clear' (a box the robot's map lacks), 'wait S', 'run', "
+        "'stack', 'help', 'quit'. Writes OUT/map.png after each.",
     )
     ia.add_argument("--out", default="out/interactive", help="where map.png goes")
     ia.add_argument("--seed", type=int, default=0)
