@@ -629,9 +629,14 @@ class MultimodalAgent(gym.Wrapper):
             f"{h} pitch {math.degrees(c.pitch):+.1f} deg yaw {math.degrees(c.yaw):+.1f} deg"
             for h, c in sorted(self.gestures.pointing_.items())
         )
+        refused = "".join(
+            f"; {h} hand's pointing correction not applied: {f.reason}"
+            for h, f in sorted(getattr(self.gestures, "pointing_fit_", {}).items())
+            if not f.applied
+        )
         msg = (f"recognition: gesture models adapted to this user from {n} gesture(s) "
                f"({'supervised' if supervised else 'unsupervised'} MLLR)"
-               + (f"; pointing correction {corr}" if corr else ""))
+               + (f"; pointing correction {corr}" if corr else "") + refused)
         self.entries.append((self.now, msg))
         return msg
 

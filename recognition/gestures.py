@@ -26,11 +26,20 @@ Two-handed gestures (Table 1's relative position specification, Table 2's two cl
 two per-hand symbols with ``source="left"`` and ``"right"`` that overlap in time; combining them
 is fusion's job.
 
+Latency: a symbol is emitted once the spotter has made it final. The Stop (two Grasps) must halt
+the robot within 0.3 s of the later fist's end, but partial traceback alone makes a Grasp final
+0.1-0.4 s after its end (its rivals stay inside the wide beam); so Grasps are committed early
+(``commit_margin``, ``commit_labels``; `cye.recognition.spotting`, 5.): typically 1-3 frames
+(<= 0.1 s) after the fist's end; on the benchmark streams the symbols are the same as
+without it (a Grasp's end may move by a frame).
+
 Adaptation (§3.1): `GestureRecognizer.adapt` estimates a global MLLR transform of all Gaussian
 means (keyword and filler models together) from a few gestures of a new user, supervised (their
 labelled segments) or unsupervised (the recogniser's own transcript); with points at known
 targets it also estimates the pointing correction (offsets of wrist pitch and yaw) that an
-uncalibrated glove needs for accurate floor positions.
+uncalibrated glove needs for accurate floor positions, applied when the points support it
+(however large) and otherwise refused with a reason (`GestureRecognizer.adapt`,
+`PointingFit`).
 
 Bad input and device faults (`GestureStream`): a frame of the wrong shape or a time stamp that
 does not increase raises ValueError and changes nothing; a frame with NaN is a missing frame;
@@ -47,10 +56,12 @@ from __future__ import annotations
 import copy
 import math
 import os
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -89,6 +100,7 @@ __all__ = [
     "GestureRecognizer",
     "GestureStream",
     "PointingCorrection",
+    "PointingFit",
     "point_position",
     "stream_accuracy",
     "waive_motion",
@@ -105,6 +117,22 @@ class PointingCorrection:
 
     pitch: float = 0.0
     yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class PointingFit:
+    """How `GestureRecognizer.adapt` fitted one hand's `PointingCorrection`: from
+    ``n_points`` points at known targets, their floor error (m, RMS over the points) without
+    and with the fitted ``correction``; ``applied``: whether it is in use; ``reason``: why
+    (or why not), for the user."""
+
+    hand: str
+    n_points: int
+    correction: PointingCorrection
+    rms_before: float
+    rms_after: float
+    applied: bool
+    reason: str
 
 
 def point_position(
@@ -205,6 +233,9 @@ def stream_accuracy(reference: Sequence[Segment], symbols: Sequence[Symbol]) -> 
 class GestureRecognizer:
     """Gesture HMMs + a filler model over glove features, with streaming spotting and MLLR.
 
+    Class attributes (set on an instance to change them): ``pointing_max_rms`` (m) and
+    ``pointing_max_unchecked`` (rad), the acceptance rule of the pointing correction (`adapt`).
+
     Args:
         n_states: states per gesture model (left-right).
         n_mix: Gaussians per gesture state.
@@ -218,11 +249,23 @@ class GestureRecognizer:
         insertion_penalty: log-probability added at each gesture's start (HVite ``-p``).
         threshold: minimum confidence of an emitted symbol.
         beam: pruning beam of the spotter (nats).
+        commit_margin: the spotter's early commitment (`cye.recognition.spotting`, 5.): a
+            gesture of ``commit_labels`` is reported as soon as every token within this many
+            nats of the best agrees that it has ended (None: only once every rival token is
+            pruned, which can take 0.3 s after a Grasp and more).
+        commit_labels: the gestures committed early: by default the Grasp, whose two-fisted
+            form is the Stop (Table 2) and must halt the robot at once; the others are fused
+            with speech, which is slower than their recognition anyway (and committing every
+            gesture early made more insertions for users the models fit badly). Labels
+            outside the trained vocabulary are ignored.
         calibration: per hand ('left'/'right') the glove calibration, if the user's is known
             (default: `NOMINAL_CALIBRATION`).
         hand_scale: the user's hand size relative to the model hand (pointing geometry).
         random_state: seed of the model initialisation.
     """
+
+    pointing_max_rms: float = 0.75
+    pointing_max_unchecked: float = 0.5
 
     def __init__(
         self,
@@ -238,6 +281,8 @@ class GestureRecognizer:
         insertion_penalty: float = -20.0,
         threshold: float = 0.0,
         beam: float = 500.0,
+        commit_margin: float | None = 50.0,
+        commit_labels: Sequence[str] = ("grasp",),
         calibration: Mapping[str, GloveCalibration] | None = None,
         hand_scale: float = 1.0,
         random_state: int = 0,
@@ -253,10 +298,13 @@ class GestureRecognizer:
         self.insertion_penalty = insertion_penalty
         self.threshold = threshold
         self.beam = beam
+        self.commit_margin = commit_margin
+        self.commit_labels = tuple(commit_labels)
         self.calibration = dict(calibration) if calibration else {}
         self.hand_scale = hand_scale
         self.random_state = random_state
         self.pointing_: dict[str, PointingCorrection] = {}
+        self.pointing_fit_: dict[str, PointingFit] = {}
 
     # ------------------------------------------------------------------ data
     def _calibration(self, hand: str) -> GloveCalibration:
@@ -319,6 +367,7 @@ class GestureRecognizer:
         self._si = None
         self.mllr_ = None
         self.pointing_ = {}
+        self.pointing_fit_ = {}
         return self
 
     def _check_fitted(self) -> None:
@@ -333,12 +382,14 @@ class GestureRecognizer:
         out[FILLER] = self.filler_.models_[0]
         return out
 
-    def spotter(self, **overrides: float) -> WordSpotter:
+    def spotter(self, **overrides: Any) -> WordSpotter:
         """A fresh `WordSpotter` over the current (possibly adapted) models."""
         self._check_fitted()
         m = self.models
         kw = {"insertion_penalty": self.insertion_penalty, "threshold": self.threshold,
-              "beam": self.beam, "min_frames": max(3, self.n_states // 2), "check_every": 3}
+              "beam": self.beam, "min_frames": max(3, self.n_states // 2), "check_every": 1,
+              "commit_margin": self.commit_margin,
+              "commit_labels": [c for c in self.commit_labels if c in m]}
         kw.update(overrides)
         return WordSpotter({k: v for k, v in m.items() if k != FILLER}, {FILLER: m[FILLER]},
                            exit_prob=self.exit_prob_, **kw)
@@ -407,10 +458,21 @@ class GestureRecognizer:
             max_gestures: use only the first this many gesture segments (in time order), and
                 the non-gesture segments that start before the last of them ends.
             pointing: with supervised points that carry their targets, also estimate the
-                `PointingCorrection` of each hand.
+                `PointingCorrection` of each hand (below).
 
         The transform always maps the speaker-independent means, so adapting again starts
         afresh; `reset_adaptation` restores them.
+
+        Pointing correction: per hand with points, the offsets are fitted to all its points,
+        however large (a glove can be off by 30 deg and more), and applied when the data
+        support them: the fit brings the points closer to their targets, leaves them within
+        ``pointing_max_rms`` m (RMS) of them (else the points disagree with each other or
+        with any wrist offset), turns the wrist by less than 90 deg, and, from a single point
+        (which any correction fits exactly), is at most ``pointing_max_unchecked`` rad. A
+        refused fit removes that hand's old correction (it may be another user's) and warns
+        (UserWarning) with the reason; either way ``pointing_fit_[hand]`` (`PointingFit`)
+        tells what was fitted and why it was or was not applied. Hands without points keep
+        their correction.
         """
         self._check_fitted()
         if kind not in MLLR_KINDS:
@@ -510,13 +572,18 @@ class GestureRecognizer:
         self._si = None
         self.mllr_ = None
         self.pointing_ = {}
+        self.pointing_fit_ = {}
         return self
 
     def _fit_pointing(self, recordings: Sequence[Recording], max_gestures: int | None) -> None:
-        """Least-squares wrist pitch/yaw offsets that make the points' rays meet their
-        targets (Gauss-Newton on the 2 offsets, numerical Jacobian)."""
+        """Per hand with points at known targets: the wrist pitch/yaw offsets that make the
+        points' rays meet their targets (least squares, Gauss-Newton on the 2 offsets with a
+        numerical Jacobian), applied or refused by the rule in `adapt`; the outcome is in
+        ``pointing_fit_``."""
         pts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {h: [] for h in HANDS}
-        allg = sorted((s.start, i, s) for i, r in enumerate(recordings) for s in r.gestures())
+        # (start, recording) orders them; a two-handed gesture's segments may tie on both
+        allg = sorted(((s.start, i, s) for i, r in enumerate(recordings) for s in r.gestures()),
+                      key=lambda x: x[:2])
         if max_gestures is not None:
             allg = allg[: int(max_gestures)]
         for _, i, s in allg:
@@ -526,27 +593,65 @@ class GestureRecognizer:
         for hand, items in pts.items():
             if not items:
                 continue
-            c = np.zeros(2)
+            fit = self._pointing_fit(hand, items)
+            self.pointing_fit_[hand] = fit
+            if fit.applied:
+                self.pointing_[hand] = fit.correction
+            else:
+                self.pointing_.pop(hand, None)
+                warnings.warn(f"pointing correction of the {hand} hand not applied: "
+                              f"{fit.reason}", UserWarning, stacklevel=3)
 
-            def resid(cv: np.ndarray, hand: str = hand, items: list = items) -> np.ndarray:
-                r = []
-                for raw, target in items:
-                    xy = point_position(raw, hand, calibration=self._calibration(hand),
-                                        correction=PointingCorrection(*cv),
-                                        hand_scale=self.hand_scale)
-                    r.append(np.full(2, 5.0) if xy is None else np.subtract(xy, target))
-                return np.concatenate(r)
+    def _pointing_fit(self, hand: Hand,
+                      items: list[tuple[np.ndarray, np.ndarray]]) -> PointingFit:
+        def resid(cv: np.ndarray) -> np.ndarray:
+            r = []
+            for raw, target in items:
+                xy = point_position(raw, hand, calibration=self._calibration(hand),
+                                    correction=PointingCorrection(*cv),
+                                    hand_scale=self.hand_scale)
+                r.append(np.full(2, 5.0) if xy is None else np.subtract(xy, target))
+            return np.concatenate(r)
 
-            for _ in range(8):
-                r0 = resid(c)
-                J = np.stack([(resid(c + e) - r0) / 1e-4 for e in np.eye(2) * 1e-4], 1)
-                step = np.linalg.lstsq(J.T @ J + 1e-3 * np.eye(2), -J.T @ r0, rcond=None)[0]
-                step = np.clip(step, -0.2, 0.2)
-                c = c + step
-                if np.abs(step).max() < 1e-5:
-                    break
-            if np.abs(c).max() < 0.5:
-                self.pointing_[hand] = PointingCorrection(float(c[0]), float(c[1]))
+        def rms(r: np.ndarray) -> float:  # floor distance, RMS over the points
+            return float(np.sqrt(np.mean(np.sum(r.reshape(-1, 2) ** 2, 1))))
+
+        c = np.zeros(2)
+        r0 = resid(c)
+        before = rms(r0)
+        best, best_rms = c, before
+        for _ in range(30):
+            J = np.stack([(resid(c + e) - r0) / 1e-4 for e in np.eye(2) * 1e-4], 1)
+            step = np.linalg.lstsq(J.T @ J + 1e-3 * np.eye(2), -J.T @ r0, rcond=None)[0]
+            step = np.clip(step, -0.2, 0.2)
+            c = c + step
+            r0 = resid(c)
+            if rms(r0) < best_rms:
+                best, best_rms = c, rms(r0)
+            if np.abs(step).max() < 1e-5:
+                break
+        n = len(items)
+        size = float(np.abs(best).max())
+        corr = PointingCorrection(float(best[0]), float(best[1]))
+        deg = f"pitch {math.degrees(corr.pitch):+.1f} deg, yaw {math.degrees(corr.yaw):+.1f} deg"
+        if size >= math.pi / 2:
+            ok, why = False, (f"the fit ({deg}) turns the wrist by 90 deg or more: not a "
+                              "calibration offset")
+        elif not best_rms < before:
+            ok, why = False, (f"no correction brings the points closer to their targets "
+                              f"({before:.2f} m RMS)")
+        elif best_rms > self.pointing_max_rms:
+            ok, why = False, (f"with the best correction ({deg}) the {n} point(s) still miss "
+                              f"their targets by {best_rms:.2f} m RMS (> "
+                              f"{self.pointing_max_rms:.2f} m): the points disagree")
+        elif n == 1 and size > self.pointing_max_unchecked:
+            ok, why = False, (f"one point fits any correction exactly, and {deg} exceeds "
+                              f"{math.degrees(self.pointing_max_unchecked):.0f} deg: point at "
+                              f"a second target with the {hand} hand to confirm it")
+        else:
+            ok, why = True, (f"{deg} from {n} point(s): floor error {before:.2f} -> "
+                             f"{best_rms:.2f} m RMS")
+        return PointingFit(hand, n, corr, before, best_rms, ok, why)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> None:
@@ -709,8 +814,8 @@ _VERSION = 1
 _FILES = {"recognizer": "recognizer.safetensors", "gestures": "gestures.safetensors",
           "filler": "filler.safetensors"}
 _CONFIG = ("n_states", "n_mix", "max_jump", "covariance_type", "filler_states", "filler_mix",
-           "n_iter", "filler_iter", "insertion_penalty", "threshold", "beam", "hand_scale",
-           "random_state")
+           "n_iter", "filler_iter", "insertion_penalty", "threshold", "beam", "commit_margin",
+           "commit_labels", "hand_scale", "random_state")
 
 
 @contextmanager

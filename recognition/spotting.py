@@ -21,6 +21,22 @@ one-state filler). Frame by frame (Young, Russell & Thornton's token passing, 19
    record) is made; tokens carry the record of the word before the one they are in. A record is
    *final* once every surviving token descends from it (partial traceback: no future frame can
    change it); the keyword records on the final path are then emitted, in order, once each.
+5. Early commitment (``commit_margin``; off by default). Partial traceback waits until every
+   rival of a finished word has left the beam, which with a wide beam is long after the evidence
+   has decided: after a glove Grasp, the best token's lead over the tokens that do not accept
+   "the grasp ended here" grows by ~30 nats a frame, yet they stay inside the 500-nat beam for
+   0.1-0.4 s. So a keyword of ``commit_labels`` (default: every keyword) is also committed once
+   every token within ``commit_margin`` nats of the best (the null node included) agrees on it:
+   (a) they all descend from its record, or (b) they all descend from records of that keyword
+   that start on the same frame (they differ only in the frame it ended; the best token's is
+   reported, and the path may later settle on a neighbouring end, which is not reported
+   again). The tokens that disagree, all more than the margin behind, are pruned there and
+   then (a narrower beam, applied once, to that one decision), so the committed word is on
+   every surviving path: it is emitted at once and never retracted, the words after it are
+   decided as before, and streaming still equals offline decoding. What it can cost: a rival
+   more than ``commit_margin`` behind that would have recovered (a likelihood ratio of
+   ``e^-margin``). A word is committed only once the best token has left its model (its end
+   is known).
 
 Each detection carries a confidence: the segment is rescored by every model (forward algorithm
 on the stored emission scores), and the confidence is the softmax over models of their per-frame
@@ -37,7 +53,7 @@ token's word and returns what was pending (use it when a glove stops sending).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,6 +183,11 @@ class WordSpotter:
         rate: frames per second (for time stamps when `push` gets none).
         history: frames of emission scores and time stamps kept for rescoring (a detection
             longer than this is rescored on its last ``history`` frames).
+        commit_margin: early commitment (module docstring, 5.): a keyword is final once every
+            token within this many nats of the best agrees on it; None (default): only when
+            every surviving token does.
+        commit_labels: the keywords whose detection may be committed early (None: all);
+            only used with ``commit_margin``.
     """
 
     def __init__(
@@ -184,6 +205,8 @@ class WordSpotter:
         min_frames: int = 1,
         rate: float = 60.0,
         history: int = 1200,
+        commit_margin: float | None = None,
+        commit_labels: Collection[str] | None = None,
     ) -> None:
         if not keywords:
             raise ValueError("need at least one keyword model")
@@ -203,6 +226,16 @@ class WordSpotter:
             raise ValueError(f"threshold must be in [0, 1], got {threshold!r}")
         if int(check_every) < 1 or int(history) < 2 or int(min_frames) < 1:
             raise ValueError("check_every and min_frames must be >= 1, history >= 2")
+        if commit_margin is not None and not (
+                isinstance(commit_margin, int | float) and math.isfinite(commit_margin)
+                and 0 < commit_margin <= beam):
+            raise ValueError(f"commit_margin must be a number in (0, beam], got {commit_margin!r}")
+        if commit_labels is not None:
+            if isinstance(commit_labels, str):
+                raise ValueError("commit_labels must be a collection of keyword labels")
+            unknown = sorted(set(commit_labels) - set(keywords))
+            if unknown:
+                raise ValueError(f"commit_labels {unknown} are not keywords")
         self.labels = [*keywords, *fillers]
         self.keyword_labels = list(keywords)
         models = [*keywords.values(), *fillers.values()]
@@ -219,6 +252,9 @@ class WordSpotter:
         self.min_frames = int(min_frames)
         self.rate = float(rate)
         self.history = int(history)
+        self.commit_margin = None if commit_margin is None else float(commit_margin)
+        self.commit_labels = list(keywords) if commit_labels is None else list(commit_labels)
+        self._commit_k = {self.labels.index(c) for c in self.commit_labels}
         self._build(models, exit_prob)
         self.reset()
 
@@ -305,6 +341,8 @@ class WordSpotter:
         self._times = np.zeros(self.history)
         self.n_missing = 0
         self.n_restarts = 0
+        self.n_commits = 0
+        self._skip: tuple[int, int] | None = None  # (record, keyword) emitted by a commit
 
     @property
     def n_frames(self) -> int:
@@ -366,6 +404,7 @@ class WordSpotter:
             self.n_restarts += 1
             self._delta = np.full(S, _NEG)
             self._loop, self._loop_hist = 0.0, self._final
+            self._skip = None
             self.t += 1
             return []
         delta -= top
@@ -387,10 +426,11 @@ class WordSpotter:
             return []
         return self._finalise()
 
-    def _common_ancestor(self) -> int:
-        alive = np.isfinite(self._delta)
+    def _common_ancestor(self, floor: float = _NEG) -> int:
+        """The newest record every token scoring above ``floor`` descends from."""
+        alive = self._delta > floor
         ids = set(np.unique(self._hist[alive]).tolist())
-        if math.isfinite(self._loop):
+        if self._loop > floor:
             ids.add(self._loop_hist)
         recs = self._records
         while len(ids) > 1:
@@ -400,11 +440,82 @@ class WordSpotter:
         return ids.pop() if ids else self._final
 
     def _finalise(self) -> list[Detection]:
-        anc = self._common_ancestor()
+        anc, early = self._common_ancestor(), 0
+        if self.commit_margin is not None:
+            anc, early = self._commit(anc)
         out = self._emit_chain(anc)
+        if early:
+            k, a, b, score, prev = self._records[early]
+            det = self._detection(k, a, b, score - self._records[prev][3])
+            if det.confidence >= self.threshold:
+                out.append(det)
+            self._skip = (prev, k)
         if self.t % 60 == 0:
             self._collect()
         return out
+
+    def _commit(self, anc: int) -> tuple[int, int]:
+        """Early commitment (module docstring, 5.): (the record to make final, ``anc`` or a
+        newer one; a keyword record after it to emit now, or 0). Prunes the tokens that
+        disagree with the committed word."""
+        top = max(float(self._delta.max()), self._loop)
+        floor = top - self.commit_margin - 1e-9
+        near = self._common_ancestor(floor)
+        recs = self._records
+        r = near
+        while r > anc:  # the stretch that would become final: the newest commit keyword in it
+            if self._committable(r) and (recs[r][4], recs[r][0]) != self._skip:
+                self._prune(lambda h, r=r: self._descends(h, r))
+                self.n_commits += 1
+                return r, 0
+            r = recs[r][4]
+        # do the tokens near the best differ only in where one keyword (after `near`) ended?
+        alive = self._delta > floor
+        hists = set(np.unique(self._hist[alive]).tolist())
+        if self._loop > floor:
+            hists.add(self._loop_hist)
+        child = {h: self._child_of(h, near) for h in hists}
+        kids = set(child.values())
+        if 0 in kids or len({recs[c][0] for c in kids}) != 1 or \
+                not self._committable(next(iter(kids))):
+            return anc, 0
+        k = recs[next(iter(kids))][0]
+        if self._skip == (near, k):  # committed already
+            return anc, 0
+        best = int(self._delta.argmax())
+        early = child[self._loop_hist if self._loop >= self._delta[best]
+                      else int(self._hist[best])]
+        self._prune(lambda h: (c := self._child_of(h, near)) > 0 and recs[c][0] == k)
+        self.n_commits += 1
+        return near, early
+
+    def _committable(self, rid: int) -> bool:
+        k, a, b = self._records[rid][:3]
+        return k in self._commit_k and b - a + 1 >= self.min_frames
+
+    def _descends(self, rid: int, anc: int) -> bool:
+        recs = self._records
+        while rid > anc:
+            rid = recs[rid][4]
+        return rid == anc
+
+    def _child_of(self, rid: int, anc: int) -> int:
+        """The record on ``rid``'s path whose predecessor is ``anc``; 0 if there is none
+        (``rid`` is ``anc``: that token is still inside the word after ``anc``; or ``rid``
+        does not descend from ``anc``)."""
+        recs = self._records
+        while rid > anc and recs[rid][4] != anc:
+            rid = recs[rid][4]
+        return rid if rid > anc else 0
+
+    def _prune(self, keep: Callable[[int], bool]) -> None:
+        """Prune every token (and the null node) whose history record fails ``keep``."""
+        alive = np.flatnonzero(np.isfinite(self._delta))
+        hist = self._hist[alive]
+        ok = {h: keep(h) for h in np.unique(hist).tolist()}
+        self._delta[alive[~np.array([ok[h] for h in hist.tolist()], dtype=bool)]] = _NEG
+        if not (math.isfinite(self._loop) and keep(self._loop_hist)):
+            self._loop, self._loop_hist = _NEG, self._final
 
     def _emit_chain(self, rid: int) -> list[Detection]:
         if rid == self._final:
@@ -419,6 +530,9 @@ class WordSpotter:
         out = []
         for r in reversed(chain):
             k, a, b, score, prev = recs[r]
+            if (prev, k) == self._skip:  # committed early (see `_commit`): already emitted
+                self._skip = None
+                continue
             if k < self.n_keywords and b - a + 1 >= self.min_frames:
                 det = self._detection(k, a, b, score - recs[prev][3])
                 if det.confidence >= self.threshold:
@@ -503,9 +617,9 @@ class WordSpotter:
                 self._records[rid] = (int(self.model_of[i]), int(self._start[i]), self.t - 1,
                                       float(self._delta[i] + self._offset), int(self._hist[i]))
                 out = self._emit_chain(rid)
-        restarts, missing = self.n_restarts, self.n_missing
+        counts = self.n_restarts, self.n_missing, self.n_commits
         self.reset()
-        self.n_restarts, self.n_missing = restarts, missing
+        self.n_restarts, self.n_missing, self.n_commits = counts
         return out
 
     def decode(self, X: np.ndarray, t: np.ndarray | None = None) -> list[Detection]:

@@ -1,6 +1,9 @@
 """The gesture recogniser: glove streams -> parameterised `Symbol`s (cye.recognition.gestures)."""
 
+import copy
+import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -12,7 +15,9 @@ from cye.recognition.glove import (
     FRAME_SIZE,
     GESTURES,
     HANDS,
+    SENSOR_NAMES,
     GestureEvent,
+    GloveCalibration,
     generate_recording,
     sample_user,
 )
@@ -171,6 +176,140 @@ def test_pointing_correction_from_points_at_known_targets(trained):
     after = errors()
     rec.reset_adaptation()
     assert set(rec.pointing_) == set() and after < 0.5 * before and after < 0.2
+
+
+def _stop_grasps(rec, rng, n_users):
+    """Per user's two-fisted Stop, streamed frame by frame: per hand the truth segment and the
+    first grasp symbol with the stream time at which it came out."""
+    out = []
+    for k in range(n_users):
+        u = sample_user(rng, 200 + k)
+        r = generate_recording(u, [GestureEvent("grasp", "both", gap=0.0)], rng, lead=2.0,
+                               tail=1.5)
+        st = rec.stream()
+        got = {}
+        for t, left, right in r.iter_frames():
+            for sym in st.push(t, left, right):
+                if sym.name == "grasp":
+                    got.setdefault(sym.source, (t, sym))
+        st.flush()
+        out += [(g, *got.get(g.hand, (math.inf, None))) for g in r.gestures()]
+    return out
+
+
+def _with_settings(rec, **changes):
+    """A shallow copy of a fitted recogniser with some settings changed."""
+    out = copy.copy(rec)
+    for k, v in changes.items():
+        setattr(out, k, v)
+    return out
+
+
+def test_both_fists_of_a_stop_are_reported_within_a_tenth_of_a_second(trained):
+    # the Stop must halt the robot <= 0.3 s after the later fist ends; the agent acts on a
+    # symbol at the next 0.2 s period, which leaves the recogniser 0.1 s
+    rec, _, _ = trained
+    stops = _stop_grasps(rec, np.random.default_rng(41), 6)
+    assert all(sym is not None for _, _, sym in stops)
+    assert max(t - g.end for g, t, _ in stops) <= 0.1 + 1e-9
+    # and they are the Grasps the recogniser finds without committing early
+    late = _with_settings(rec, commit_margin=None)
+    for (g, _, sym), (_, _, ref) in zip(stops, _stop_grasps(late, np.random.default_rng(41), 6),
+                                        strict=True):
+        assert sym.source == g.hand and sym.start == ref.start
+        assert abs(sym.end - ref.end) <= 2 / 60 and abs(sym.end - g.end) <= 0.1
+
+
+def _two_handed_points_starting_together():
+    """A user's two two-handed points (areas) whose left and right segments start on the same
+    frame (the simulator starts the hands within 0.12 s of each other)."""
+    for seed in range(100):
+        rng = np.random.default_rng(seed)
+        u = sample_user(rng, calibration_error=0.0)
+        r = generate_recording(u, [GestureEvent("point", "both")] * 2, rng)
+        starts = [s.start for s in r.gestures()]
+        if len(set(starts)) < len(starts):
+            return r
+    raise AssertionError("no two-handed point whose hands start together")
+
+
+def test_pointing_correction_from_two_handed_points_that_start_together(trained):
+    rec, _, _ = trained
+    calib = _two_handed_points_starting_together()
+    rec.adapt([calib], kind="bias")
+    try:
+        assert set(rec.pointing_) == {"left", "right"}
+        assert all(f.applied and f.n_points == 2 for f in rec.pointing_fit_.values())
+    finally:
+        rec.reset_adaptation()
+
+
+_WRIST_YAW = SENSOR_NAMES.index("wrist_yaw")
+
+
+def _user_with_wrist_yaw_off_by(rng, angle):
+    """A user whose gloves both read the wrist yaw ``angle`` rad off (a slipped sensor)."""
+    u = sample_user(rng, calibration_error=0.0)
+    cal = {}
+    for h, c in u.calibration.items():
+        off = c.offset.copy()
+        off[_WRIST_YAW] += angle * c.gain[_WRIST_YAW]
+        cal[h] = GloveCalibration(c.gain, off)
+    return dataclasses.replace(u, calibration=cal)
+
+
+def _floor_errors(rec, recording):
+    out = []
+    for s in recording.gestures():
+        xy = point_position(recording.cut(s), s.hand, correction=rec.pointing_.get(s.hand))
+        out.append(math.dist(xy, (s.params["x"], s.params["y"])) if xy else 10.0)
+    return np.array(out)
+
+
+def test_a_large_pointing_correction_is_applied_when_the_points_agree(trained):
+    rec, _, _ = trained
+    rng = np.random.default_rng(31)
+    u = _user_with_wrist_yaw_off_by(rng, 0.65)  # 37 deg: beyond any small-offset bound
+    calib = generate_recording(u, [GestureEvent("point", h) for h in ("right", "left") * 2],
+                               rng)
+    test = generate_recording(u, [GestureEvent("point", h) for h in ("right", "left") * 2],
+                              rng)
+    before = _floor_errors(rec, test)
+    rec.adapt([calib], kind="bias")
+    try:
+        after = _floor_errors(rec, test)
+        assert set(rec.pointing_) == {"left", "right"}
+        assert all(abs(c.yaw + 0.65) < 0.1 for c in rec.pointing_.values())
+        assert np.median(before) > 1.0 and after.max() < 0.25
+        assert all(f.applied and f.rms_after < f.rms_before for f in rec.pointing_fit_.values())
+    finally:
+        rec.reset_adaptation()
+    assert rec.pointing_fit_ == {}
+
+
+def test_a_pointing_correction_the_points_cannot_support_is_refused_with_a_reason(trained):
+    rec, _, _ = trained
+    rng = np.random.default_rng(32)
+    u = _user_with_wrist_yaw_off_by(rng, 0.65)
+    # one point: any correction fits it exactly, so a large one cannot be checked
+    one = generate_recording(u, [GestureEvent("point", "right")], rng)
+    # two points, one of them with a wrong target: no wrist offset fits both
+    two = generate_recording(u, [GestureEvent("point", "left")] * 2, rng)
+    segs = [dataclasses.replace(s, params={"x": s.params["x"], "y": s.params["y"] - 2.0})
+            if s is two.gestures()[0] else s for s in two.segments]
+    two = dataclasses.replace(two, segments=segs)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            rec.adapt([one, two], kind="bias")
+        assert rec.pointing_ == {}  # nothing silently half-applied
+        fits = rec.pointing_fit_
+        assert not fits["right"].applied and "second target" in fits["right"].reason
+        assert not fits["left"].applied and "disagree" in fits["left"].reason
+        said = " ".join(str(w.message) for w in caught)
+        assert "right hand not applied" in said and "left hand not applied" in said
+    finally:
+        rec.reset_adaptation()
 
 
 def test_device_faults_in_the_stream(trained, new_user):

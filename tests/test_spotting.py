@@ -96,6 +96,40 @@ def test_detections_become_final_soon_after_the_keyword():
         assert emitted_at[lab] - b < 20  # a third of a second at 60 Hz
 
 
+def _emission_delays(sp, X):
+    """(label, start, end, frames from the detection's end to the frame that emitted it)."""
+    out = []
+    for i, x in enumerate(X):
+        out += [(d.label, d.start, d.end, i - d.end) for d in sp.push(x)]
+    return out + [(d.label, d.start, d.end, None) for d in sp.flush()]
+
+
+def test_early_commitment_reports_a_designated_keyword_within_two_frames_of_its_end():
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        X, truth = make_stream(rng, list("abcab"), gap=40)
+        plain = _emission_delays(spotter(), X)
+        sp = spotter(commit_margin=10.0, commit_labels=["a"])
+        early = _emission_delays(sp, X)
+        # the same detections, frame for frame: committing changed no decision here
+        assert [d[:3] for d in early] == [d[:3] for d in plain]
+        assert [d[0] for d in early] == [t[0] for t in truth]
+        for e, p in zip(early, plain, strict=True):
+            if e[0] == "a":
+                assert e[3] <= 2 < p[3]  # partial traceback alone waits longer
+            else:
+                assert e[3] == p[3]  # keywords not designated are left alone
+        assert sp.n_commits == 2
+
+
+def test_early_commitment_of_every_keyword_by_default():
+    rng = np.random.default_rng(0)
+    X, truth = make_stream(rng, list("abcab"), gap=40)
+    early = _emission_delays(spotter(commit_margin=10.0), X)
+    assert [d[0] for d in early] == [t[0] for t in truth]
+    assert all(d[3] is not None and 0 < d[3] <= 2 for d in early)  # never before its end
+
+
 def test_decode_equals_frame_by_frame_and_flush_closes_a_trailing_keyword():
     rng = np.random.default_rng(2)
     X, truth = make_stream(rng, list("cab"))
@@ -163,6 +197,12 @@ def test_constructor_validation():
         WordSpotter(kws, {"f": _filler()}, exit_prob=0.0)
     with pytest.raises(ValueError):
         WordSpotter(kws, {"f": _filler()}, threshold=2.0)
+    for margin in (0.0, -1.0, float("nan"), 501.0):  # in (0, beam]
+        with pytest.raises(ValueError, match="commit_margin"):
+            WordSpotter(kws, {"f": _filler()}, commit_margin=margin)
+    for labels in (["f"], ["z"], "a"):  # keywords only, as a collection
+        with pytest.raises(ValueError, match="commit_labels"):
+            WordSpotter(kws, {"f": _filler()}, commit_margin=10.0, commit_labels=labels)
 
 
 def test_exit_probability_from_alignments():
