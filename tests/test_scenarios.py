@@ -54,12 +54,15 @@ def test_scenario2_the_area_shown_with_two_hands_gets_vacuumed(gestures):
     assert srcs == {"left", "right"}
 
 
-def test_a_spoken_stop_halts_the_program_and_execute_resumes_it(gestures):
-    r = run_scenario(scenario2(0, stop_probe="word"), gestures=gestures)
+@pytest.mark.parametrize("make,kind", [(scenario2, "word"), (scenario1, "fists")])
+def test_a_stop_halts_the_program_within_0_3_s_and_execute_resumes_it(gestures, make, kind):
+    """Issue goal: from the end of the Stop (the word, or the later fist) to the period in
+    which the wheels are commanded to zero <= 0.3 s of sim time."""
+    r = run_scenario(make(0, stop_probe=kind), gestures=gestures)
     assert r.success, r.summary()
     exe = r.phase("execution")
-    assert exe.facts["stop_kind"] == "word"
-    assert 0.0 < exe.facts["stop_latency"] < 0.7
+    assert exe.facts["stop_kind"] == kind
+    assert 0.0 < exe.facts["stop_latency"] <= 0.3
     kinds = [e.kind for _, e in exe.events()]
     assert kinds.index("stop") < kinds.index("stopped") < len(kinds) - kinds[::-1].index(
         "completed")
