@@ -387,7 +387,7 @@ class GestureRecognizer:
         self._check_fitted()
         m = self.models
         kw = {"insertion_penalty": self.insertion_penalty, "threshold": self.threshold,
-              "beam": self.beam, "min_frames": max(3, self.n_states // 2), "check_every": 1,
+              "beam": self.beam, "min_frames": max(3, self.n_states // 2), "check_every": 3,
               "commit_margin": self.commit_margin,
               "commit_labels": [c for c in self.commit_labels if c in m]}
         kw.update(overrides)

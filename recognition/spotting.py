@@ -178,7 +178,8 @@ class WordSpotter:
         beam: tokens more than this many nats below the best are pruned.
         threshold: detections whose confidence is below it are not emitted.
         frame_floor: per-frame floor of ``log b`` below the frame's best state (nats).
-        check_every: frames between checks for final records (1 = lowest latency).
+        check_every: frames between checks for final records (1 = lowest latency); with
+            ``commit_margin``, every frame while a word of ``commit_labels`` may be committed.
         min_frames: keyword detections shorter than this are dropped.
         rate: frames per second (for time stamps when `push` gets none).
         history: frames of emission scores and time stamps kept for rescoring (a detection
@@ -342,6 +343,7 @@ class WordSpotter:
         self.n_missing = 0
         self.n_restarts = 0
         self.n_commits = 0
+        self._last_commit_rec = 0  # the newest record of a `commit_labels` keyword
         self._skip: tuple[int, int] | None = None  # (record, keyword) emitted by a commit
 
     @property
@@ -416,13 +418,19 @@ class WordSpotter:
         if math.isfinite(ex[i]):
             rid = self._next_id
             self._next_id += 1
-            self._records[rid] = (int(self.model_of[i]), int(self._start[i]), n,
-                                  float(ex[i] + self._offset), int(self._hist[i]))
+            k = int(self.model_of[i])
+            self._records[rid] = (k, int(self._start[i]), n, float(ex[i] + self._offset),
+                                  int(self._hist[i]))
             self._loop, self._loop_hist = float(ex[i]), rid
+            if k in self._commit_k:
+                self._last_commit_rec = rid
         else:
             self._loop, self._loop_hist = _NEG, self._final
         self.t = n + 1
-        if self.t % self.check_every:
+        # between checks, only a word that may be committed early (made since the last final
+        # record) is worth a look every frame
+        if self.t % self.check_every and not (
+                self.commit_margin is not None and self._last_commit_rec > self._final):
             return []
         return self._finalise()
 
@@ -441,7 +449,7 @@ class WordSpotter:
 
     def _finalise(self) -> list[Detection]:
         anc, early = self._common_ancestor(), 0
-        if self.commit_margin is not None:
+        if self.commit_margin is not None and self._last_commit_rec > anc:
             anc, early = self._commit(anc)
         out = self._emit_chain(anc)
         if early:
