@@ -412,7 +412,7 @@ def speed(sizes: Sequence[int], hmm_sizes: dict[int, tuple[int, int]], n_obs: in
         rows.append(f"| {P:,} | {net.n_states:,} | {1e6 * med:.0f} | "
                     f"{1e6 * np.percentile(lat, 90):.0f} | {1e6 * lat.mean():.0f} | {hm} | "
                     f"{ratio} | {agree} |")
-        print(rows[-1])
+        print(rows[-1], file=sys.stderr, flush=True)  # progress; the table is printed at the end
     return rows
 
 
