@@ -12,7 +12,8 @@ program ..." resumes it), and prints:
 - reaction latencies: from the end of a Stop (the word's audible end, or the later fist's gesture
   end) to the period in which the wheels were commanded to zero (the env's Stop primitive), and
   from the end of the first Waive of a bout to the period in which its Move took over;
-- commands understood at the first attempt (the simulated user repeats what was not).
+- commands understood at the first attempt (the simulated user repeats what was not);
+- periods of the execution in which the robot touched something (the env's contact sensors).
 
 Goals: success >= 95 %; Stop -> wheels commanded to zero <= 0.3 s (sim time); a Waive takes over
 within 0.5 s.
@@ -88,8 +89,9 @@ def main(argv=None) -> int:
     print(f"\n{platform.processor() or platform.machine()}, python {sys.version.split()[0]}; "
           f"gesture models trained in {train_s:.1f} s; {len(rows)} runs in {wall / 60:.1f} min "
           f"({wall / max(1, len(rows)):.1f} s per run)\n")
-    print("| runs | success | time to complete (s) | Waive -> Move (s) | first-try commands |")
-    print("|---|---|---|---|---|")
+    print("| runs | success | time to complete (s) | Waive -> Move (s) | first-try commands | "
+          "collision steps (execution) |")
+    print("|---|---|---|---|---|---|")
     groups = {}
     for name, _s, probe, r, _ in rows:
         groups.setdefault((name, probe is not None), []).append(r)
@@ -106,9 +108,11 @@ def main(argv=None) -> int:
         for r in rs:
             if "stop latency (s)" in r.metrics:
                 stop_lat[r.metrics["stop kind"]].append(r.metrics["stop latency (s)"])
+        hits = [r.metrics.get("collisions (execution)", 0) for r in rs]
         label = name + (" + Stop" if with_stop else "")
         print(f"| {label}: {len(rs)} | {100 * sum(ok) / len(rs):.0f} % | {_stats(ttc)} | "
-              f"{_stats(wl)} | {got}/{tot} ({100 * got / max(tot, 1):.0f} %) |")
+              f"{_stats(wl)} | {got}/{tot} ({100 * got / max(tot, 1):.0f} %) | "
+              f"{sum(h > 0 for h in hits)} runs with any, max {max(hits)} |")
     print()
     print(f"Stop (word) -> wheels commanded to zero (s): {_stats(stop_lat['word'])}")
     print(f"Stop (two fists) -> wheels commanded to zero (s): {_stats(stop_lat['fists'])}")

@@ -301,7 +301,8 @@ def scenario1(seed: int = 0, *, stop_probe: StopProbe = None, enrol: bool = True
             (when it has been recognised), so the user judges where the robot will be by
             then: it keeps following the previous Waive at the speed it has been seen to move
             under the waives. To the box's free side, 45 degrees off the leg, until the robot
-            is (or by then will be) clear of it sideways; then along the leg until it is
+            is (or by then will be) clear of it sideways; then along the leg (edging back
+            toward it, ~17 degrees, once well clear, rather than on into a wall) until it is
             past; then stop. Never toward a wall or furniture (on the robot's map), never
             more than 80 degrees off the robot's heading (a Waive behind the robot makes it
             back up, Table 2's Move with v < 0), except to back the robot off the box if it
@@ -323,6 +324,8 @@ def scenario1(seed: int = 0, *, stop_probe: StopProbe = None, enrol: bool = True
                 d = math.atan2(uy - ny, ux - nx)  # off the wall, back toward the leg
             elif along(v) > 0.0 or aside(v) >= across + 0.45 or aside(p) >= across + 0.5:
                 d = straight
+                if aside(p) > across + 0.65:  # well clear of it: edge back toward the leg
+                    d = math.atan2(uy - 0.3 * ny, ux - 0.3 * nx)
             else:
                 d = aside_dir
                 if room(*go(nxt, d, 0.4)) < 0.4:
