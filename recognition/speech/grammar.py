@@ -114,3 +114,11 @@ def grammar_sentences(path: str | Path = GRAMMAR_PATH) -> list[str]:
 def grammar_words(path: str | Path = GRAMMAR_PATH) -> frozenset[str]:
     """The words the grammar uses."""
     return frozenset(w for s in _sentences(Path(path).read_text(encoding="utf-8")) for w in s)
+
+
+def rule_words(text: str, rule: str) -> frozenset[str]:
+    """The words of one rule of a JSGF grammar text (empty if it has no such rule)."""
+    _, rules = parse_jsgf(text)
+    if rule not in rules:
+        return frozenset()
+    return frozenset(w for s in _expand(rules[rule], rules) for w in s)

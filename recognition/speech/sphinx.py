@@ -62,7 +62,7 @@ from .audio import (
     to_int16,
     to_model_rate,
 )
-from .grammar import GRAMMAR_PATH
+from .grammar import GRAMMAR_PATH, GrammarError, rule_words
 
 __all__ = [
     "DICTIONARY_PATH",
@@ -96,9 +96,6 @@ class Utterance:
     decode_seconds: float = 0.0
     early: bool = False  # decoded by the early-word path of a stream
 
-
-#: Words that address the robot before a command (the grammar's <address>).
-ADDRESS_WORDS = frozenset({"yellow", "green", "robot", "cye"})
 
 
 @dataclass
@@ -181,6 +178,10 @@ class SphinxRecognizer:
             for line in self.dictionary_path.read_text(encoding="utf-8").splitlines()
             if line.strip()
         )
+        try:  # words that may address the robot before an early word (the grammar's own)
+            self.address_words = rule_words(self.grammar, "address")
+        except GrammarError:
+            self.address_words = frozenset()  # pocketsphinx reports what is wrong with it
         unknown = sorted(self.cfg.early_words - self.vocabulary)
         if unknown:
             raise ValueError(f"early_words {unknown} are not in the dictionary "
@@ -532,6 +533,10 @@ class SpeechStream:
         if keep_from > self._base:
             self._buf = self._buf[keep_from - self._base :]
             self._base = keep_from
+            # what the early path remembers of audio before the buffer can matter no more
+            self._early_pieces = {p for p in self._early_pieces if p * SAMPLE_RATE >= keep_from}
+            t_base = self.t0 + keep_from / SAMPLE_RATE
+            self._early_words = [w for w in self._early_words if w.end > t_base]
         return words
 
     def _early(self, raw_end: int) -> list[Symbol]:
@@ -559,7 +564,7 @@ class SpeechStream:
                                 self.t0 + a / SAMPLE_RATE)
         names = [w.name for w in u.words]
         if not (names and names[-1] in cfg.early_words
-                and all(n in ADDRESS_WORDS for n in names[:-1])
+                and all(n in rec.address_words for n in names[:-1])
                 and min(w.confidence for w in u.words) >= cfg.early_confidence):
             rec._next_utterance = next_id  # not an utterance of its own
             return []
