@@ -631,7 +631,7 @@ class MultimodalAgent(gym.Wrapper):
         )
         refused = "".join(
             f"; {h} hand's pointing correction not applied: {f.reason}"
-            for h, f in sorted(getattr(self.gestures, "pointing_fit_", {}).items())
+            for h, f in sorted(self.gestures.pointing_fit_.items())
             if not f.applied
         )
         msg = (f"recognition: gesture models adapted to this user from {n} gesture(s) "

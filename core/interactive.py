@@ -354,11 +354,12 @@ class InteractiveSession:
         if not m:
             return f"! can't read {line!r}: {_BOX_USAGE}"
         x, y = float(m.group(1)), float(m.group(2))
-        hx, hy = (float(m.group(3)), float(m.group(4))) if m.group(3) else (0.15, 0.15)
+        size = (float(m.group(3)), float(m.group(4))) if m.group(3) else ()  # env's default
         try:
-            base.add_obstacle(x, y, hx, hy)
+            base.add_obstacle(x, y, *size)
         except ValueError as err:
             return f"! can't drop a box there: {err}"
+        *_, hx, hy = base.unknown_obstacles[-1]
         self.lines_out.append(
             f"dropped a {2 * hx:.2f} x {2 * hy:.2f} m box at ({x:.2f}, {y:.2f}); "
             f"the robot's map does not show it ({len(base.unknown_obstacles)} in the room)"

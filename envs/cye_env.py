@@ -195,7 +195,6 @@ class CyeEnv(gym.Env):
         self._controller: Controller | None = None
         self._unknown: list[tuple[float, float, float, float]] = []
         self._scratch = mujoco.MjData(m)  # for checks that must not touch `self.data`
-        self._robot_body = {g: int(m.geom_bodyid[g]) for g in W.robot_geoms(self.world)}
         self._started = False  # set by a completed reset
 
     def _make_observation_space(self) -> spaces.Dict:
@@ -677,7 +676,8 @@ class CyeEnv(gym.Env):
         for i, box in new:
             g = W.box_overlaps_robot(self.world, scratch, box, OBSTACLE_CLEARANCE)
             if g is not None:
-                part = "wagon" if self._robot_body[g] == self.world.body("wagon") else "chassis"
+                on_wagon = self.model.geom_bodyid[g] == self.world.body("wagon")
+                part = "wagon" if on_wagon else "chassis"
                 geom = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, g)
                 x, y, hx, hy = box
                 rx, ry, _ = self._true_pose()

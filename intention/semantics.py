@@ -126,7 +126,7 @@ class Entry:
     window: str = "none"
     heading: str = "robot"
     table2: str = ""
-    bounds: Mapping[str, tuple[Any, Any]] = field(default_factory=dict)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def speech(self) -> bool:
@@ -217,12 +217,9 @@ class Semantics:
         for name, (lo, hi) in entry.bounds.items():
             if name in out:
                 v = _as_number(out[name], f"params.{name}")
-                mag = min(max(abs(v), self._bound(lo)), self._bound(hi))
+                mag = min(max(abs(v), lo), hi)
                 out[name] = math.copysign(mag, v) if v != 0 else mag
         return out
-
-    def _bound(self, b: Any) -> float:
-        return float(self.defaults[b.partition(".")[2]]) if isinstance(b, str) else float(b)
 
 
 def _as_number(v: Any, what: str) -> float:
@@ -541,9 +538,10 @@ class _Validator:
         )
 
     def bounds(self, at: str, raw: Any, params: Mapping[str, Any],
-               defaults: Mapping[str, float]) -> dict[str, tuple[Any, Any]]:
-        """An entry's ``bounds``: {param: [lo, hi]}, each a number >= 0 or ``defaults.*``."""
-        out: dict[str, tuple[Any, Any]] = {}
+               defaults: Mapping[str, float]) -> dict[str, tuple[float, float]]:
+        """An entry's ``bounds``: {param: [lo, hi]}, each a number >= 0 or ``defaults.*``,
+        resolved to numbers (the defaults are fixed once the table is loaded)."""
+        out: dict[str, tuple[float, float]] = {}
         for name, pair in self.mapping(raw, f"{at}: bounds").items():
             if name not in params:
                 raise self.fail(f"{at}: bounds.{name}: the entry has no parameter {name!r}")
@@ -551,18 +549,20 @@ class _Validator:
                 raise self.fail(f"{at}: bounds.{name} must be [lo, hi]")
             values = []
             for b in pair:
-                if isinstance(b, str) and b.startswith("defaults."):
-                    if b.partition(".")[2] not in defaults:
-                        raise self.fail(f"{at}: bounds.{name}: no default {b[9:]!r}")
-                    values.append(float(defaults[b.partition(".")[2]]))
+                head, _, attr = b.partition(".") if isinstance(b, str) else ("", "", "")
+                if head == "defaults":
+                    if attr not in defaults:
+                        raise self.fail(f"{at}: bounds.{name}: no default {attr!r}")
+                    values.append(float(defaults[attr]))
                 elif isinstance(b, int | float) and not isinstance(b, bool):
                     values.append(self.number(b, f"{at}: bounds.{name}"))
                 else:
                     raise self.fail(f"{at}: bounds.{name}: {b!r} is neither a number nor "
                                     "a defaults.* reference")
-            if not 0 <= values[0] <= values[1]:
+            lo, hi = values
+            if not 0 <= lo <= hi:
                 raise self.fail(f"{at}: bounds.{name} must have 0 <= lo <= hi, got {values}")
-            out[name] = (pair[0], pair[1])
+            out[name] = (lo, hi)
         return out
 
     def check_params(
