@@ -7,7 +7,14 @@ afresh for what is still to do (`cye.envs.coverage_cells`):
 1. **lanes**: boustrophedon cells, lanes along the rectangle's longer side;
 2. **edges**: straight runs along the walls and furniture, for the bands lanes cannot reach
    (the nozzle trails the robot, and the wagon swings out when it turns);
-3. **cross lanes**: lanes the other way, for what is left (pieces an obstacle cut off).
+3. **cross lanes**: lanes the other way, for what is left (pieces an obstacle cut off);
+4. **sides**: straight runs beside every straight side of the walls and furniture, unrounded,
+   for the bands still left: recesses and gaps between furniture the edge runs' rounding drops.
+   They go into corners (stopping 0.45 m short of what stands ahead), where the wagon has less
+   room, so they come last.
+
+An edge or side run whose band an earlier pass has swept since the round was planned is left
+out when its turn comes (`still_needed`).
 
 A pass is a short sequence of steps: get to its entry (a planned Goto, or a short straight hop),
 turn in place to its heading, sweep it. Every turn in place is checked against the map with the
@@ -25,8 +32,9 @@ obstacles ends, partial, instead of trying forever.
 
 **Re-homing**: before every lane and pass the pose uncertainty the env propagates
 (`cye.envs.pose_uncertainty`) is checked; past `rehome_sigma` (m) or `rehome_heading` (rad), or
-past `edge_sigma` before the edge runs (the first, 0.20 m from the map's free floor, passes
-the towed wagon's 0.195 m half-width a few centimetres from the walls), the robot drives to its
+past `edge_sigma` before the edge runs (the first, 0.23 m from the map's free floor, passes
+the chassis' 0.205 m half-width 2.5 cm from the walls, the wagon's 0.195 m 3.5 cm), the robot
+drives to its
 dock, which re-zeroes the odometry (the env does it when the controller asks,
 `rezero_requested`), and resumes with the pass nearest to where it stopped (its check point).
 A way home that keeps bumping straight ahead means the map is not where the robot believes
@@ -59,6 +67,8 @@ from cye.envs.coverage_cells import (
     edge_passes,
     lane_cells,
     order_passes,
+    side_passes,
+    still_needed,
     target_region,
 )
 from cye.envs.coverage_plan import free_space_of
@@ -69,7 +79,7 @@ from cye.envs.swept_belief import SweptBelief
 from cye.types import AreaCoverage, PrimitiveStatus
 
 #: The rounds of a coverage run, in order (module doc).
-ROUNDS = ("lanes", "edges", "cross")
+ROUNDS = ("lanes", "edges", "cross", "sides")
 #: Clearance (m, on the map) the robot needs to turn in place: its chassis corners are 0.24 m
 #: from its centre, and an obstacle's true surface lies up to a grid cell beyond what the map
 #: marks. (The towed wagon's swing is checked on its own, `SweptBelief.swing_clear`.)
@@ -102,6 +112,8 @@ REST_OMEGA, REST_V, SETTLE_TIME = 0.03, 0.02, 0.15
 MAX_BACK_OUTS = 2
 BACK_OUT = 0.4
 FORCED_TURN_RATE = 0.6
+#: An edge run is still driven when at least MIN_NEEDED m of its band (EDGE_BAND m wide) needs it.
+EDGE_BAND, MIN_NEEDED = 0.24, 0.25
 #: Speed (m/s) of the short straight hops between lanes.
 HOP_SPEED = 0.3
 #: A bump felt while turning faster than this (rad/s) is taken for the wagon's swing, not for
@@ -131,7 +143,7 @@ class AreaCoverageController(Controller):
         rehome_sigma: float = 0.25,
         rehome_heading: float = math.radians(2.5),
         edge_sigma: float = 0.03,
-        edge_offsets: tuple[float, ...] = (0.20, 0.42),
+        edge_offsets: tuple[float, ...] = (0.23, 0.43),
         lane_margin: float = 0.32,
         corner_radius: float = 0.5,
         max_replans: int = 12,
@@ -253,15 +265,12 @@ class AreaCoverageController(Controller):
         if not need.any():
             return []
         free = free_space_of(grid)
-        if kind == "edges":
+        if kind in ("edges", "sides"):
+            runs = {"region": target_region(self.rect, 0.1), "extend": self.nozzle_offset}
+            if kind == "sides":
+                return side_passes(grid, need, self.edge_offsets, free=free, **runs)
             return edge_passes(
-                grid,
-                need,
-                self.edge_offsets,
-                region=target_region(self.rect, 0.1),
-                corner_radius=self.corner_radius,
-                extend=self.nozzle_offset,
-                free=free,
+                grid, need, self.edge_offsets, corner_radius=self.corner_radius, free=free, **runs
             )
         x0, y0, x1, y1 = self.rect
         along = 0 if abs(x1 - x0) >= abs(y1 - y0) else 1
@@ -278,6 +287,10 @@ class AreaCoverageController(Controller):
         if kind == "lanes":  # short lanes are mostly turning: the cross round does them across
             cells = [c for c in cells if c.length / len(c.stretches) >= MIN_MEAN_LANE]
         return cells
+
+    def _still_needed(self, path: np.ndarray) -> bool:
+        need = self._reachable & ~self.belief.swept
+        return still_needed(path, need, self.nav.grid, EDGE_BAND) >= MIN_NEEDED
 
     def _replan(self, s: Sense, start: tuple[float, float] | None = None) -> None:
         """Plan the current round again for what is left (ordered from `start`, default: here)
@@ -322,6 +335,8 @@ class AreaCoverageController(Controller):
                     return
                 self._edges_checked |= first_edge
                 self.current, variant = self.plan.pop(0)
+                if isinstance(self.current, EdgePass) and not self._still_needed(variant):
+                    continue  # an earlier pass (a parallel side's) swept its band
                 if isinstance(self.current, Cell):
                     self.lanes = list(variant)
                     self.edge_path = None

@@ -2,11 +2,13 @@
 
 The Cye tows its nozzle 0.39 m behind the axle on a wagon that swings when it turns in place,
 so plain boustrophedon lanes leave a band along every wall: the robot must turn well before a
-wall, and its nozzle never reaches the wall ahead. A plan here has two kinds of pass:
+wall, and its nozzle never reaches the wall ahead. A plan here has three kinds of pass:
 
 * **edge passes** follow the boundary of the free floor at a fixed offset (a wall-following
   run, its corners rounded to `corner_radius` so the robot arcs round them instead of turning
   in place next to a wall); they clean the bands lanes cannot reach;
+* **side passes** are straight runs beside each straight side of that boundary, nothing
+  rounded: they reach recesses and gaps the rounding drops, and go into corners;
 * **cells** of a boustrophedon cell decomposition (Choset & Pignon 1997), computed at lane
   resolution: parallel lanes one lane width apart are clipped to the floor where the robot can
   turn in place (`lane_margin` from everything), and consecutive lanes whose free intervals
@@ -29,13 +31,23 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import LineString, box
 from shapely.geometry.base import BaseGeometry
 
 from .coverage_plan import free_space_of, line_intervals
 from .occupancy import OccupancyGrid
 
-__all__ = ["Cell", "EdgePass", "Pass", "edge_passes", "lane_cells", "order_passes"]
+__all__ = [
+    "Cell",
+    "EdgePass",
+    "Pass",
+    "edge_passes",
+    "lane_cells",
+    "order_passes",
+    "side_passes",
+    "still_needed",
+]
 
 #: Needed stretches closer than this (m) along a pass are driven as one.
 MERGE_GAP = 0.4
@@ -274,6 +286,113 @@ def _substring(line: LineString, a: float, b: float, closed: bool) -> np.ndarray
     s = np.linspace(a, b, n)
     s = np.mod(s, length) if closed else np.clip(s, 0.0, length)
     return shapely.get_coordinates(shapely.line_interpolate_point(line, s))
+
+
+def side_passes(
+    grid: OccupancyGrid,
+    need: np.ndarray,
+    offsets: Sequence[float],
+    *,
+    region: BaseGeometry | None = None,
+    band: float = 0.24,
+    extend: float = 0.39,
+    min_side: float = 0.3,
+    end_clearance: float = 0.45,
+    free: BaseGeometry | None = None,
+) -> list[EdgePass]:
+    """Straight runs beside every side of the free floor's boundary, at each of `offsets` (m).
+
+    Each side of the (slightly simplified) boundary at least `min_side` long, walls and
+    furniture alike, gives a line parallel to it at offset d on the free side, running past the
+    side's ends into any corner and clipped to where the robot's centre keeps d from everything
+    (so a run stops where something stands in its way, and a corridor narrower than 2 d has
+    none), and cut back where something stands ahead so the centre keeps `end_clearance`
+    from it. Of the pieces alongside the side, the stretches whose band (+- `band` / 2) still
+    has `need`ed cells are kept, extended by `extend` (the nozzle trails) within the piece.
+    Unlike `edge_passes` nothing is rounded off, so a recess or a gap between two pieces of
+    furniture gets its runs as long as the robot fits.
+    """
+    free = free_space_of(grid) if free is None else free
+    outline = free.simplify(0.5 * grid.resolution)
+    out: list[EdgePass] = []
+    for d in offsets:
+        allowed = free.buffer(-(d - 0.005), quad_segs=8)
+        if allowed.is_empty:
+            continue
+        for poly in shapely.get_parts(outline):
+            for ring in [poly.exterior, *poly.interiors]:
+                xy = np.asarray(ring.coords)
+                for a, b in zip(xy[:-1], xy[1:], strict=True):
+                    length = float(np.hypot(*(b - a)))
+                    if length < min_side:
+                        continue
+                    t = (b - a) / length
+                    n = np.array([-t[1], t[0]])
+                    mid = 0.5 * (a + b)
+                    if not poly.contains(shapely.Point(*(mid + 0.02 * n))):
+                        n = -n  # the free side
+                    reach = d + 0.6
+                    line = LineString([a + d * n - reach * t, b + d * n + reach * t])
+                    for piece in _parts(line.intersection(allowed)):
+                        piece = _short_of_ends(piece, line, max(end_clearance - d, 0.0))
+                        if piece is None:
+                            continue
+                        if region is not None:
+                            pieces = _parts(piece.intersection(region))
+                        else:
+                            pieces = [piece]
+                        for part in pieces:
+                            out.extend(_side_runs(part, a, t, length, need, grid, band, extend))
+    return out
+
+
+def _short_of_ends(piece: LineString, line: LineString, gap: float) -> LineString | None:
+    """`piece` of `line` cut back by `gap` at each end where something stopped it (not at the
+    line's own ends): the robot's centre then keeps `end_clearance` from what stands ahead, room
+    to leave the run at a slant."""
+    a = line.project(shapely.Point(piece.coords[0]))
+    b = line.project(shapely.Point(piece.coords[-1]))
+    lo, hi = min(a, b), max(a, b)
+    if lo > 1e-6:
+        lo += gap
+    if hi < line.length - 1e-6:
+        hi -= gap
+    if hi - lo < MIN_RUN:
+        return None
+    return shapely.ops.substring(line, lo, hi)
+
+
+def _side_runs(
+    part: LineString,
+    a: np.ndarray,
+    t: np.ndarray,
+    length: float,
+    need: np.ndarray,
+    grid: OccupancyGrid,
+    band: float,
+    extend: float,
+) -> list[EdgePass]:
+    """The needed stretches of one clipped piece of a side's run (`side_passes`)."""
+    if part.length < MIN_RUN:
+        return []
+    ends = shapely.get_coordinates(part)
+    proj = (ends - a) @ t
+    if proj.max() < 0.0 or proj.min() > length:
+        return []  # a piece beyond the side's ends: another side's
+    s, flags = _band_needed(part, need, grid, band / 2)
+    return [
+        EdgePass(_substring(part, max(lo - extend, 0.0), min(hi + extend, part.length), False))
+        for lo, hi in _runs(flags, s, MERGE_GAP, MIN_RUN)
+    ]
+
+
+def still_needed(path: np.ndarray, need: np.ndarray, grid: OccupancyGrid, band: float) -> float:
+    """Length (m) along a pass whose band (+- `band` / 2) still has `need`ed cells."""
+    line = LineString(path)
+    if line.length < 1e-9:
+        return 0.0
+    _, flags = _band_needed(line, need, grid, band / 2)
+    return float(flags.mean()) * line.length
 
 
 # ----------------------------------------------------------------------------- cells

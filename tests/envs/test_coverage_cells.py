@@ -1,10 +1,19 @@
-"""Coverage plans for a whole area: boustrophedon cells, edge runs, the order of passes."""
+"""Whole-area coverage plans: boustrophedon cells, edge and side runs, the order of passes."""
 
 import numpy as np
+import pytest
 import shapely
 from shapely.geometry import LineString
 
-from cye.envs.coverage_cells import Cell, EdgePass, edge_passes, lane_cells, order_passes
+from cye.envs.coverage_cells import (
+    Cell,
+    EdgePass,
+    edge_passes,
+    lane_cells,
+    order_passes,
+    side_passes,
+    still_needed,
+)
 from cye.envs.occupancy import OccupancyGrid
 
 RES = 0.05
@@ -81,6 +90,46 @@ def test_a_loop_round_a_small_island_is_driven_whole():
     assert len(loops) == 1 and loops[0].length > 2 * np.pi * 0.5
 
 
+def test_side_runs_are_straight_beside_every_wall_and_stop_short_of_what_stands_ahead():
+    grid = room()
+    runs = side_passes(grid, ~grid.occupied, [0.23])
+    assert len(runs) == 4  # one per wall
+    clear = grid.clearance()
+    for run in runs:
+        d = np.diff(run.path, axis=0)
+        assert np.ptp(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))) < 1e-6  # straight
+        dist = [clear[grid.world_to_cell(*p)] for p in run.path]
+        assert min(dist) >= 0.2  # the chassis (0.205 m half-width) clears the wall it follows
+        # into the corners, but the centre keeps 0.45 m from the wall ahead
+        for end in (run.path[0], run.path[-1]):
+            ahead = min(end[0] - 0.05, 5.95 - end[0], end[1] - 0.05, 4.95 - end[1], key=abs)
+            assert 0.2 <= abs(ahead) <= 0.5
+
+
+def test_side_runs_reach_a_recess_that_rounded_edge_runs_leave_out():
+    # a 1.0 m wide recess between two boxes against the top wall
+    grid = room(boxes=[(1.0, 3.9, 2.0, 5.0), (3.0, 3.9, 4.0, 5.0)])
+    need = ~grid.occupied
+    inside = shapely.box(2.1, 4.0, 2.9, 4.95)
+
+    def in_recess(runs):
+        return [r for r in runs if LineString(r.path).intersection(inside).length > 0.3]
+
+    assert in_recess(side_passes(grid, need, [0.23]))
+    assert not in_recess(edge_passes(grid, need, [0.23], corner_radius=0.5))
+
+
+def test_a_pass_whose_band_is_swept_is_no_longer_needed():
+    grid = room()
+    path = np.array([[1.0, 0.28], [4.0, 0.28]])
+    need = ~grid.occupied
+    assert still_needed(path, need, grid, 0.24) == pytest.approx(3.0)
+    need[:, : int(2.5 / RES)] = False  # swept up to x = 2.5
+    assert still_needed(path, need, grid, 0.24) == pytest.approx(1.5, abs=0.06)
+    need[:, :] = False
+    assert still_needed(path, need, grid, 0.24) == 0.0
+
+
 def test_passes_are_ordered_by_the_nearest_entry():
     a = EdgePass(np.array([[5.0, 1.0], [5.0, 3.0]]))
     b = EdgePass(np.array([[1.0, 1.0], [1.0, 3.0]]))
@@ -94,6 +143,7 @@ def test_nothing_needed_means_no_passes():
     need = np.zeros(grid.shape, dtype=bool)
     assert lane_cells(grid, need, (0, 0, 6, 5)) == []
     assert edge_passes(grid, need, [0.23]) == []
+    assert side_passes(grid, need, [0.23]) == []
 
 
 def test_a_cell_lane_ends_where_the_nozzle_gets_to_the_end_of_what_is_needed():
