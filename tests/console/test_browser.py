@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from playwright.sync_api import expect
 
 from cye.scenarios.scenario1 import place_box
 from cye.user import DetourSteering, View
@@ -97,8 +98,9 @@ def test_with_the_microphone_denied_typing_and_clicking_still_work(chromium, fre
 def test_a_second_tab_watches_while_the_first_controls(new_tab, tab):
     watcher = new_tab(role="watching")
     try:
-        assert watcher.page.get_by_role("button", name="Stop", exact=True).is_disabled()
-        assert watcher.page.get_by_role("button", name="Take control").is_visible()
+        # expect() retries until the page has rendered its role (is_visible() would not wait)
+        expect(watcher.page.get_by_role("button", name="Take control")).to_be_visible()
+        expect(watcher.page.get_by_role("button", name="Stop", exact=True)).to_be_disabled()
         t = tab.session.state["time"]
         tab.page.close()
         watcher.page.get_by_role("button", name="Take control").click()
