@@ -105,7 +105,9 @@ def test_a_second_tab_watches_while_the_first_controls(new_tab, tab):
         tab.page.close()
         watcher.page.get_by_role("button", name="Take control").click()
         watcher.page.locator("#role").filter(has_text="controls").wait_for(timeout=10000)
-        assert tab.session.state["time"] > t  # the sim ran on
+        # the sim runs on without a controlling tab (its state is published a few times a
+        # second, so the takeover can come before the next one)
+        watcher.wait(lambda st: st["time"] > t, 10, "the sim running on")
         watcher.say("vacuum on")
         watcher.wait(lambda st: st["vacuum"], 15, "vacuum on from the new controlling tab")
     finally:
