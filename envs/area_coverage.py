@@ -26,9 +26,16 @@ A bump always makes the robot back off a little first. Driving ahead into someth
 puts it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map
 explains (a wall) says the pose is off: the robot re-homes; a bump while turning (the swinging
 wagon) drops that way into the pass for the round. Replans are bounded: `max_replans` (12) in a
-row without the swept floor growing, `max_total_replans` (150) in all; halfway through a run of
-fruitless ones the robot goes home and starts afresh from there. So a robot boxed in by
-obstacles ends, partial, instead of trying forever.
+row without the swept floor growing leave the rest of a round to the next ones and end the run
+in the last round, `max_total_replans` (150) in all end it; halfway through a run of fruitless
+ones the robot goes home and starts afresh from there. A pass driven to its end that swept
+next to nothing new (its band lies where the trailing nozzle cannot get) is not planned again in
+its round. Backing out of a spot never pushes the wagon into what the map has behind it: with
+no room behind, the robot goes ahead instead (`_room_behind`; the short back-off after a bump
+stays). A robot its own bump marks cut off from
+the room (no path to a pass, nor to the dock) forgets the marks round it, as one replan, instead
+of counting every pass as unreachable. So a robot boxed in by obstacles ends, partial, instead of
+trying forever.
 
 **Re-homing**: before every lane and pass the pose uncertainty the env propagates
 (`cye.envs.pose_uncertainty`) is checked; past `rehome_sigma` (m) or `rehome_heading` (rad), or
@@ -38,7 +45,9 @@ drives to its
 dock, which re-zeroes the odometry (the env does it when the controller asks,
 `rezero_requested`), and resumes with the pass nearest to where it stopped (its check point).
 A way home that keeps bumping straight ahead means the map is not where the robot believes
-(`lost`): it gives the dock up and carries on as it can.
+(`lost`), and a dock it cannot get to now (no path on the map, or the wagon hitting things on
+the way) is out of reach for the moment: it carries on as it can and tries the dock again
+`HOME_HOLD` s later.
 
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
@@ -65,6 +74,7 @@ from cye.envs.coverage_cells import (
     Cell,
     EdgePass,
     edge_passes,
+    entry_exit,
     lane_cells,
     order_passes,
     side_passes,
@@ -92,11 +102,22 @@ MIN_MEAN_LANE = 1.2
 MAX_HOME_BUMPS = 3
 #: Newly swept cells (of 5 cm) that count as progress, resetting the run of fruitless replans.
 PROGRESS_CELLS = 40
+#: A pass driven to its end that added fewer cells than this to what the robot believes swept
+#: is not planned again in its round (its band lies where the trailing nozzle cannot get).
+FUTILE_CELLS = 8
 #: Half the chassis' width, and its front face ahead of the axle (m).
 ROBOT_HALF_WIDTH = 0.205
 CHASSIS_FRONT = 0.125
 #: Clearance (m) of the points where edge runs are joined and left: room for the wagon to swing.
 LEAD_CLEARANCE = 0.45
+#: Where a turn in place has no room, the robot tries these spots along its heading (m; < 0:
+#: behind), the nearest first.
+REPOSITION_STEPS = (0.2, -0.15, 0.4, -0.3, 0.6)
+#: Bump marks within this distance (m) of a robot they cut off from the room are forgotten.
+WALLED_IN = 1.0
+#: Reversing, the wagon trails this far (m) behind its hitch, and keeps this clearance (m, on
+#: the map: its 0.195 m half-width less a grid cell) from what it would be pushed into.
+WAGON_REACH, WAGON_CLEARANCE = 0.45, 0.15
 #: Heading error (rad) beyond which the followers turn in place before driving on.
 ROTATE_FIRST = 0.35
 #: Turn rate (rad/s) in place.
@@ -123,6 +144,9 @@ WAGON_BUMP_OMEGA = 0.5
 #: back far would jackknife it.
 BACKOFF_TIME = 0.5
 BACKOFF_SPEED = 0.12
+#: When the dock cannot be reached (no path, or the wagon keeps hitting things on the way), the
+#: robot carries on and tries again no sooner than this (s of sim time) later.
+HOME_HOLD = 60.0
 
 
 class AreaCoverageController(Controller):
@@ -172,6 +196,9 @@ class AreaCoverageController(Controller):
         self.max_total_replans = max_total_replans
         self._stalled = 0
         self._progress_mark = 0
+        self._round_stalled = False  # the run of fruitless replans passed its bound: next round
+        self._pass_mark = 0  # swept cells when the current pass began
+        self._ends: tuple[np.ndarray, np.ndarray] = (np.zeros(2), np.zeros(2))
         self._forced = 0
         self.max_rehomes = max_rehomes
         self.success_fraction = success_fraction
@@ -182,7 +209,7 @@ class AreaCoverageController(Controller):
         self.replans = 0
         self.rehomes = 0
         self.wall_contacts = 0
-        self.lost = False  # it bumped its way home and gave the dock up
+        self.lost = False  # it bumped its way home and gave the dock up (for `HOME_HOLD` s)
         self.rezero_requested = False
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
@@ -201,6 +228,7 @@ class AreaCoverageController(Controller):
         self._edges_checked = False
         self._clear_cache: tuple[int, np.ndarray] | None = None
         self._homing = False
+        self._home_hold = -math.inf  # no trip to the dock before this time (s)
         self._home_bumps = self._home_turn_bumps = 0
         self._blocked: list[tuple[float, float]] = []  # entries it could not turn into
         self._turn_rate = TURN_RATE
@@ -295,30 +323,39 @@ class AreaCoverageController(Controller):
     def _replan(self, s: Sense, start: tuple[float, float] | None = None) -> None:
         """Plan the current round again for what is left (ordered from `start`, default: here)
         and go on with it."""
+        if self._round_stalled:  # this round keeps failing: leave the rest of it
+            self._round_stalled = False
+            self.plan = []
+            self._advance(s)
+            return
         here = (s.x, s.y) if start is None else start
         passes = self._passes(ROUNDS[self.round]) if self.round >= 0 else []
         self.plan = order_passes(passes, here, self._blocked)
         self._advance(s)
 
-    def _count(self, why: str) -> bool:
+    def _count(self, why: str, t: float) -> bool:
         """Count one replan; False (and the run finished) past the bounds: `max_replans` in a
-        row without the swept floor growing, or `max_total_replans` in all."""
+        row without the swept floor growing in the last round, or `max_total_replans` in all.
+        In an earlier round that many leave the rest of the round for the next ones (the
+        next replan moves on)."""
         self.replans += 1
         swept = int(self.belief.swept.sum())
         if swept - self._progress_mark >= PROGRESS_CELLS:
             self._progress_mark, self._stalled = swept, 0
         self._stalled += 1
-        if self._stalled > self.max_replans or self.replans > self.max_total_replans:
+        last = self.round >= len(ROUNDS) - 1
+        if (self._stalled > self.max_replans and last) or self.replans > self.max_total_replans:
             self._finish(f"gave up after {self._stalled} replans without progress ({why})")
             return False
+        if self._stalled > self.max_replans:
+            self.skipped.append((round(t, 1), f"{ROUNDS[self.round]} round left ({why})"))
+            self._stalled, self._round_stalled = 0, True
         return True
 
     def _stuck(self, s: Sense) -> bool:
         """Half the bound of fruitless replans used up: leave the spot for the dock (once per
         run of them) and resume from there, away from what it kept running into."""
-        if self._stalled != self.max_replans // 2 or self.dock is None or self.lost:
-            return False
-        if self._homing or self.rehomes >= self.max_rehomes:
+        if self._stalled != self.max_replans // 2 or self._homing or not self._can_home(s.t):
             return False
         self._go_home(s)
         return True
@@ -335,6 +372,8 @@ class AreaCoverageController(Controller):
                     return
                 self._edges_checked |= first_edge
                 self.current, variant = self.plan.pop(0)
+                self._pass_mark = int(self.belief.swept.sum())
+                self._ends = entry_exit(variant)
                 if isinstance(self.current, EdgePass) and not self._still_needed(variant):
                     continue  # an earlier pass (a parallel side's) swept its band
                 if isinstance(self.current, Cell):
@@ -355,11 +394,21 @@ class AreaCoverageController(Controller):
                 return
             self.plan = order_passes(self._passes(ROUNDS[self.round]), (s.x, s.y))
 
+    def _pass_done(self, s: Sense) -> None:
+        """The current pass is driven to its end: go on. One that swept next to nothing new
+        is not planned again this round (both its ends are blocked), or a replan would send
+        the robot down it again."""
+        if int(self.belief.swept.sum()) - self._pass_mark < FUTILE_CELLS:
+            self.skipped.append((round(s.t, 1), "a pass swept nothing new"))
+            ends = self._ends
+            self._blocked += [tuple(ends[0]), tuple(ends[1])]
+        self._advance(s)
+
     def _lane_done(self, s: Sense) -> None:
         self._forced = 0
         self.lanes.pop(0)
         if not self.lanes:
-            self._advance(s)
+            self._pass_done(s)
             return
         if self._should_rehome(s):
             self._go_home(s)
@@ -393,8 +442,13 @@ class AreaCoverageController(Controller):
             try:
                 path = self.nav.plan((s.x, s.y), goal).waypoints
             except PlanningError:
-                if self._homing:
-                    self.rehomes = self.max_rehomes  # the dock cannot be reached: carry on
+                if self._walled_in(s):  # by its own bump marks: they are forgotten
+                    self.skipped.append((round(s.t, 1), "walled in by its own bump marks"))
+                    if self._count("walled in by its own bump marks", s.t) and not self._stuck(s):
+                        self._replan(s)
+                    return
+                if self._homing:  # the dock cannot be reached now: carry on, try later
+                    self._home_hold = s.t + HOME_HOLD
                     self._homing = False
                     self._replan(s, self.checkpoint)
                 else:
@@ -426,6 +480,17 @@ class AreaCoverageController(Controller):
         if kind == "reverse":
             self.phase = "reverse"
             self._until = s.t + step[1]
+            return
+        if kind == "back_out":
+            # out of a spot with no room to turn: back along the track, or, with the wagon
+            # against something behind, ahead where the map has room
+            if self._room_behind(s, BACK_OUT):
+                self.steps.insert(0, ("reverse", BACK_OUT / BACKOFF_SPEED))
+            else:
+                ahead = self._room_ahead(s, BACK_OUT)
+                if ahead is not None:
+                    self.steps.insert(0, ("line", (s.x, s.y), ahead, HOP_SPEED))
+            self._next_step(s)
             return
         if kind == "sweep":
             self.phase = "sweep"
@@ -466,15 +531,16 @@ class AreaCoverageController(Controller):
         count it, and plan the round again without that way in."""
         self.skipped.append((round(s.t, 1), why))
         self._block_entry()
-        if self._count(why) and not self._stuck(s):
+        if self._count(why, s.t) and not self._stuck(s):
             self._replan(s)
 
     def _block_entry(self) -> None:
-        """Remember the entry of the lane or run now being started as one not to use again."""
+        """Remember the entry of the lane or run now being started as one not to use again (a
+        run's own entry, which the plan knows it by, not its lead-in)."""
         if self.lanes:
             self._blocked.append(tuple(self.lanes[0][0]))
         elif self.edge_path is not None:
-            self._blocked.append(tuple(self.edge_path[0]))
+            self._blocked.append(tuple(self._ends[0]))
 
     # ------------------------------------------------------------------ clearance
     def _clearance(self) -> np.ndarray:
@@ -500,6 +566,48 @@ class AreaCoverageController(Controller):
         out = ~inside
         out[inside] = grid.occupied[rows[inside], cols[inside]]
         return out
+
+    def _walled_in(self, s: Sense) -> bool:
+        """A pass could not be planned to: when the dock cannot be either, the robot is cut off
+        from the room on its map, and bump marks round it are what cut it off (the known map
+        has no closed pockets a robot can stand in); those within `WALLED_IN` m are forgotten.
+        True if any were."""
+        if self.dock is None or not self.nav.bumps:
+            return False
+        try:
+            self.nav.plan((s.x, s.y), (self.dock[0], self.dock[1]))
+            return False  # it can get away: the pass is what cannot be reached
+        except PlanningError:
+            pass
+        return self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) > 0
+
+    def _room_behind(self, s: Sense, distance: float) -> bool:
+        """Whether the robot can reverse `distance` m: its centre keeps the chassis' half-width
+        from everything on the map (or the clearance it has now, if less), and the wagon
+        behind it (trailing the way the robot believes) keeps clear of what it would be
+        pushed into."""
+        c, si = math.cos(s.theta), math.sin(s.theta)
+        here = min(ROBOT_HALF_WIDTH, self._clearance_at(s.x, s.y))
+        for d in np.arange(0.05, distance + 1e-9, 0.05):
+            if self._clearance_at(s.x - d * c, s.y - d * si) < here:
+                return False
+        phi = s.theta if self.belief.phi is None else self.belief.phi
+        hx = s.x - (distance + self.belief.hitch) * c
+        hy = s.y - (distance + self.belief.hitch) * si
+        for k in np.arange(0.0, WAGON_REACH + 1e-9, 0.05):
+            p = (hx - k * math.cos(phi), hy - k * math.sin(phi))
+            if self._clearance_at(*p) < WAGON_CLEARANCE:
+                return False
+        return True
+
+    def _room_ahead(self, s: Sense, distance: float) -> np.ndarray | None:
+        """The point `distance` m straight ahead when the chassis keeps its half-width from
+        everything on the map on the way there; else None."""
+        c, si = math.cos(s.theta), math.sin(s.theta)
+        for d in np.arange(0.05, distance + 1e-9, 0.05):
+            if self._clearance_at(s.x + d * c, s.y + d * si) < ROBOT_HALF_WIDTH:
+                return None
+        return np.array([s.x + distance * c, s.y + distance * si])
 
     def _with_leads(self, path: np.ndarray) -> np.ndarray:
         """An edge path with a lead-in and a lead-out: the robot merges onto it and leaves it
@@ -546,7 +654,7 @@ class AreaCoverageController(Controller):
         where turning to `heading` keeps the wagon clear, the nearest first; else the escape
         arc; None when nothing helps. Driving ahead also lines the wagon up behind."""
         c, si = math.cos(s.theta), math.sin(s.theta)
-        for d in (0.2, -0.15, 0.4, -0.3, 0.6):
+        for d in REPOSITION_STEPS:
             p = np.array([s.x + d * c, s.y + d * si])
             k = np.linspace(0.0, 1.0, 5)[:, None]
             line = np.array([s.x, s.y]) + k * (p - np.array([s.x, s.y]))
@@ -569,10 +677,19 @@ class AreaCoverageController(Controller):
         return [("path", escape, 0.25)] if escape is not None else None
 
     # ------------------------------------------------------------------ re-homing
+    def _can_home(self, t: float) -> bool:
+        """Whether a trip to the dock is possible now: there is one, re-homings are left, and
+        no recent trip failed or got lost (`HOME_HOLD`)."""
+        return (
+            self.dock is not None
+            and self.rehomes < self.max_rehomes
+            and t >= self._home_hold
+        )
+
     def _should_rehome(self, s: Sense, edge: bool = False) -> bool:
         """Whether the pose is too uncertain for what comes next: the edge runs keep only a few
         centimetres from the walls they follow, so they start with at most `edge_sigma`."""
-        if self.dock is None or self.rehomes >= self.max_rehomes:
+        if not self._can_home(s.t):
             return False
         bound = self.edge_sigma if edge else self.rehome_sigma
         return s.position_sigma > bound or s.heading_sigma > self.rehome_heading
@@ -587,7 +704,7 @@ class AreaCoverageController(Controller):
         steps: list[tuple[Any, ...]] = [("goto", (dx, dy), dth), ("docked",)]
         if self._clearance_at(s.x, s.y) < TURN_CLEARANCE:
             escape = self._escape_path(s)
-            steps[:0] = [("path", escape, 0.25)] if escape is not None else [("reverse", 0.5)]
+            steps[:0] = [("path", escape, 0.25)] if escape is not None else [("back_out",)]
         self._run(s, steps)
 
     def rezeroed(self, s: Sense) -> None:
@@ -624,25 +741,25 @@ class AreaCoverageController(Controller):
         explains (a wall) means the pose is off: re-home (brushing the wall an edge run follows:
         leave it at a slant instead). Turning in place or on a tight arc (the wagon swung
         into something): nothing ahead to mark; drop the pass."""
-        if not self._count("bumps"):
+        if not self._count("bumps", s.t):
             return 0.0, 0.0
         turning = self.phase == "turn" or abs(s.omega) > WAGON_BUMP_OMEGA
         after: tuple[Any, ...]
         if self._homing and turning:
             # the wagon swung into something on the way home: back out and try again, and
-            # after a few tries carry on without the dock
+            # after a few tries carry on without the dock for a while
             self._home_turn_bumps += 1
             if self._home_turn_bumps > MAX_HOME_BUMPS:
-                self.rehomes = self.max_rehomes
+                self._home_hold = s.t + HOME_HOLD
                 self._homing = False
                 self._run(s, [("reverse", BACKOFF_TIME), ("replan",)])
+                return -BACKOFF_SPEED, 0.0
             else:
-                self._run(s, [("reverse", BACK_OUT / BACKOFF_SPEED), ("rehome",)])
-            return -BACKOFF_SPEED, 0.0
+                self._run(s, [("back_out",), ("rehome",)])
+            return 0.0, 0.0
         if self._homing:
             self._home_bumps += 1
             if self._home_bumps > MAX_HOME_BUMPS:  # lost: the map is not where it believes
-                self.rehomes = self.max_rehomes
                 self._homing = False
                 after = ("lost",)
             else:
@@ -658,7 +775,7 @@ class AreaCoverageController(Controller):
             ahead = (s.x + reach * math.cos(s.theta), s.y + reach * math.sin(s.theta))
             edge = self.phase == "sweep" and self.edge_path is not None
             new = self.nav.add_bump(*ahead, robot=(s.x, s.y) if edge else None)
-            can_home = self.dock is not None and self.rehomes < self.max_rehomes
+            can_home = self._can_home(s.t)
             if new:
                 after = ("replan",)
             elif self.phase == "sweep" and self.edge_path is not None:
@@ -681,6 +798,7 @@ class AreaCoverageController(Controller):
             kind = self.step[0]
             if kind == "lost":  # the dock is not where it believes: carry on without it
                 self.lost = True
+                self._home_hold = s.t + HOME_HOLD
                 self._replan(s)
             elif kind == "leave":  # arc away from the wall, then the next pass
                 escape = self._escape_path(s)
@@ -720,7 +838,7 @@ class AreaCoverageController(Controller):
                     if self.lanes:
                         self._lane_done(s)
                     else:
-                        self._advance(s)
+                        self._pass_done(s)
                 else:
                     self._next_step(s)
             return v, omega
@@ -752,7 +870,7 @@ class AreaCoverageController(Controller):
                 elif self._forced < MAX_BACK_OUTS and len(self.step) < 3:
                     # no room where it stands: back out slowly along its track, then go on
                     self._forced += 1
-                    self._run(s, [("reverse", BACK_OUT / BACKOFF_SPEED), ("replan",)])
+                    self._run(s, [("back_out",), ("replan",)])
                     return 0.0, 0.0
                 else:
                     self._cannot(s, "no room to turn the wagon round")

@@ -9,7 +9,8 @@ truth. A bump is evidence, not a wall forever:
 * a bump in free space adds a disc of `bump_radius` to the map (the planner's cost map is
   rebuilt); it is forgotten `bump_memory` seconds later (a box on the floor may be taken away),
   or as soon as the robot's own centre is found inside the disc (it is evidently not there);
-* a goal blocked only by bumps clears them (the user's word that the way is clear).
+* a goal blocked only by bumps clears them (the user's word that the way is clear);
+* a robot its own marks wall in forgets those round it (`forget_bumps_near`).
 """
 
 from __future__ import annotations
@@ -111,6 +112,19 @@ class Navigator:
         self.planner.replace_grid(grid)
         self.bumps, self.bump_times = list(bumps), list(times)
         self.version += 1
+
+    def forget_bumps_near(self, x: float, y: float, radius: float) -> int:
+        """Forget the bumps within `radius` m of (x, y); returns how many. For a robot its own
+        marks wall in: it stands there, and it got there, so some of them are wrong."""
+        kept = [
+            (b, t)
+            for b, t in zip(self.bumps, self.bump_times, strict=True)
+            if (b[0] - x) ** 2 + (b[1] - y) ** 2 > radius**2
+        ]
+        forgotten = len(self.bumps) - len(kept)
+        if forgotten:
+            self._rebuild([b for b, _ in kept], [t for _, t in kept])
+        return forgotten
 
     def is_path_free(self, waypoints: object) -> bool:
         """Whether a path (an (N, 2) waypoint array) is still free on the current map."""

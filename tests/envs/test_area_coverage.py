@@ -119,3 +119,128 @@ def test_a_stopped_coverage_resumed_over_the_same_rectangle_keeps_what_it_swept(
     # a different rectangle (or the same one after the run ended) starts from nothing
     empty_room.step(AreaCoverage(2.0, 1.5, 4.0, 3.0))
     assert empty_room._controller.belief is not first.belief
+
+
+# --------------------------------------------------------------- the controller's own bounds
+def _controller(env, rect=(0.0, 0.0, 6.0, 5.0), at=(2.0, 2.0)):
+    from cye.envs.area_coverage import AreaCoverageController
+    from cye.envs.world import NOZZLE_OFFSET
+
+    env.reset(seed=0, options={"start": (*at, 0.0)})
+    sense = env._sense(False)
+    ctrl = AreaCoverageController(
+        AreaCoverage(*rect),
+        sense,
+        env.nav,
+        env.limits,
+        env.lane_width,
+        NOZZLE_OFFSET,
+        dock=env.world.room.dock,
+    )
+    return ctrl, sense
+
+
+def replace_pose(sense, x, y, theta):
+    from dataclasses import replace
+
+    return replace(sense, x=x, y=y, theta=theta)
+
+
+def _entries(plan):
+    from cye.envs.coverage_cells import entry_exit
+
+    return [entry_exit(variant)[0] for _, variant in plan]
+
+
+def test_a_pass_that_swept_nothing_new_is_not_planned_again_in_its_round(empty_room):
+    # a pass whose band the trailing nozzle cannot get to would otherwise be the nearest pass
+    # again after every replan, and the robot would drive it for ever
+    ctrl, sense = _controller(empty_room)
+    ctrl.round = 1  # the edge runs: several passes in one round
+    ctrl._replan(sense)
+    assert ctrl.plan
+    start, end = (np.asarray(p) for p in ctrl._ends)
+    ctrl._pass_done(sense)  # driven to its end: nothing was swept in the meantime
+    assert ctrl.round == 1
+    assert ctrl.skipped[-1][1] == "a pass swept nothing new"
+    ctrl._replan(sense)
+    entries = [ctrl._ends[0]] + _entries(ctrl.plan)
+    assert min(np.hypot(*(np.array(entries) - start).T)) > 0.3
+    assert min(np.hypot(*(np.array(entries) - end).T)) > 0.3
+
+
+def test_fruitless_replans_leave_a_round_for_the_next_and_end_the_run_only_in_the_last(
+    empty_room,
+):
+    ctrl, sense = _controller(empty_room)
+    assert ctrl.round == 0
+    for _ in range(ctrl.max_replans + 1):  # the swept floor does not grow meanwhile
+        assert ctrl._count("test", sense.t)
+    assert ctrl.status is PrimitiveStatus.RUNNING
+    assert ctrl.skipped[-1][1] == "lanes round left (test)"
+    ctrl._replan(sense)
+    assert ctrl.round == 1  # the edge runs, not the lanes again
+    ctrl.round = 3  # the last round: the same bound ends the run, partial
+    for _ in range(ctrl.max_replans):
+        assert ctrl._count("test", sense.t)
+    assert not ctrl._count("test", sense.t)
+    assert ctrl.status is PrimitiveStatus.FAILED and ctrl.outcome == "partial"
+
+
+def test_a_dock_it_could_not_reach_is_tried_again_a_while_later(empty_room, monkeypatch):
+    from dataclasses import replace
+
+    from cye.envs.area_coverage import HOME_HOLD
+    from cye.envs.navigation import PlanningError
+
+    ctrl, sense = _controller(empty_room)
+    unsure = replace(sense, position_sigma=1.0)
+    assert ctrl._should_rehome(unsure)
+
+    def no_path(*_):
+        raise PlanningError("no path (test)")
+
+    monkeypatch.setattr(ctrl.nav, "plan", no_path)
+    ctrl._go_home(unsure)
+    assert not ctrl._homing  # it carries on with the coverage
+    assert not ctrl._should_rehome(replace(unsure, t=unsure.t + 1.0))
+    assert ctrl._should_rehome(replace(unsure, t=unsure.t + HOME_HOLD + 1.0))
+
+
+def test_with_the_wagon_against_a_wall_behind_the_robot_backs_out_ahead(empty_room):
+    # facing away from the south wall, 0.45 m off it: the wagon trailing behind touches it
+    ctrl, sense = _controller(empty_room, at=(3.0, 0.45))
+    near_wall = replace_pose(sense, 3.0, 0.45, math.pi / 2)
+    assert not ctrl._room_behind(near_wall, 0.4)
+    ctrl._run(near_wall, [("back_out",), ("replan",)])
+    assert ctrl.step[0] == "line"  # driving ahead, not pushing the wagon into the wall
+    assert ctrl.follower.heading == pytest.approx(math.pi / 2, abs=1e-6)
+    # in the open it backs out along its track
+    open_floor = replace_pose(sense, 3.0, 2.5, math.pi / 2)
+    assert ctrl._room_behind(open_floor, 0.4)
+    ctrl._run(open_floor, [("back_out",), ("replan",)])
+    assert ctrl.phase == "reverse"
+
+
+def test_a_robot_its_own_bump_marks_wall_in_forgets_them_instead_of_every_pass(empty_room):
+    ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
+    for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False):
+        empty_room.nav.add_bump(3.0 + 0.5 * math.cos(a), 2.5 + 0.5 * math.sin(a))
+    replans = ctrl.replans
+    ctrl._run(sense, [("goto", (1.0, 1.0), None)])  # no way out on its map
+    assert empty_room.nav.bumps == []
+    assert ctrl.skipped[-1][1] == "walled in by its own bump marks"
+    assert ctrl.replans == replans + 1  # counted once, not once per pass
+    assert ctrl.status is PrimitiveStatus.RUNNING
+
+
+def test_a_run_it_could_not_get_into_is_not_planned_again_from_the_same_side(empty_room):
+    ctrl, sense = _controller(empty_room)
+    ctrl.round = 1  # the edge runs: each is joined on a lead-in, away from its own entry
+    ctrl._replan(sense)
+    entry = np.asarray(ctrl._ends[0])
+    assert np.hypot(*(ctrl.edge_path[0] - entry)) > 0.3  # the lead-in starts elsewhere
+    ctrl._cannot(sense, "no room to turn the wagon round")
+    assert ctrl.round == 1
+    entries = [ctrl._ends[0]] + _entries(ctrl.plan)
+    assert min(np.hypot(*(np.array(entries) - entry).T)) > 0.3

@@ -51,3 +51,13 @@ def test_the_env_forgets_stale_bumps_as_time_passes():
     for _ in range(6):
         env.step((0, 0))
     assert env.nav.bumps == [] and np.all(env.nav.grid.occupied == env.known_map.occupied)
+
+
+def test_marks_round_a_robot_they_wall_in_can_be_forgotten(nav):
+    ring = [(1.6 + 0.45 * np.cos(a), 1.2 + 0.45 * np.sin(a)) for a in np.linspace(0, 6, 8)]
+    far = (4.5, 1.0)
+    assert all(nav.add_bump(x, y) for x, y in [*ring, far])
+    assert nav.forget_bumps_near(1.6, 1.2, radius=1.0) == len(ring)
+    assert nav.bumps == [far]  # the mark elsewhere stays
+    assert not nav.grid.is_occupied(*ring[0]) and nav.grid.is_occupied(*far)
+    assert nav.forget_bumps_near(1.6, 1.2, radius=1.0) == 0
