@@ -18,6 +18,8 @@
    T* = free area / (0.165 m x 0.35 m/s), coverage at 1.5 T*, the status AreaCoverage ended
    with, re-homings per 100 m travelled. Writes docs/results/coverage_vs_time.png and a map per
    case (docs/results/coverage_map_<room>_<n>obs.png).
+4. **Self-calibration at the dock** (`cye.envs.odometry_calibration`): the obstacle-free runs
+   again with it off; re-homings per 100 m and coverage side by side.
 
 Goals (issue 12): >= 90 % of the free floor within 1.5 T* on every run; heading error <= 2 deg
 per 10 m and <= 1 % of the angle turned, position error <= 2 % of the distance (median over
@@ -289,9 +291,17 @@ class CoverageRun:
 
 
 def coverage_run(
-    room: str, obstacles: int, seed: int, horizon: float, out_dir: Path | None, map_name: str | None
+    room: str,
+    obstacles: int,
+    seed: int,
+    horizon: float,
+    out_dir: Path | None,
+    map_name: str | None,
+    self_calibrate: bool = True,
 ) -> CoverageRun:
-    env = gym.make("cye/Vacuum-v0", room=room, max_episode_steps=None).unwrapped
+    env = gym.make(
+        "cye/Vacuum-v0", room=room, max_episode_steps=None, self_calibrate=self_calibrate
+    ).unwrapped
     obs, info = env.reset(seed=seed, options={"random_obstacles": obstacles})
     t_star = ideal_time(info["free_area"])
     limit = 1.5 * t_star
@@ -402,6 +412,25 @@ def coverage_table(
     return runs
 
 
+def per_100m(runs: list[CoverageRun]) -> float:
+    """Re-homings per 100 m travelled, over all the runs together."""
+    return 100.0 * sum(r.rehomes for r in runs) / max(sum(r.travelled for r in runs), 1e-9)
+
+
+def self_calibration_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None:
+    """The obstacle-free runs again with the odometry's self-calibration at the dock off: how
+    often the robot re-homes, and what it cleans, side by side."""
+    on = [r for r in runs if r.obstacles == 0]
+    off = [coverage_run(r.room, 0, r.seed, horizon, None, None, False) for r in on]
+    out.append("| self-calibration at the dock | runs | re-homings per 100 m | mean at 1.5 T* |")
+    out.append("|---|---|---|---|")
+    for name, rs in (("off", off), ("on (default)", on)):
+        mean = statistics.fmean(r.at_limit for r in rs)
+        out.append(f"| {name} | {len(rs)} | {per_100m(rs):.2f} | {100 * mean:.1f} % |")
+    ratio = per_100m(on) / max(per_100m(off), 1e-9)
+    out.append(f"Re-homings with self-calibration / without: **{ratio:.2f}**.")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke run: one seed, short runs")
@@ -446,6 +475,12 @@ def main() -> None:
         )
         ok = sum(r.at_limit >= 0.9 for r in runs)
         out.append(f"Goal >= 90 % within 1.5 T*: {ok} of {len(runs)} runs.")
+        out.append(f"Re-homings per 100 m over all runs: {per_100m(runs):.2f} (goal <= ~1).")
+        if 0 in obstacles:
+            out.append("")
+            out.append("### Self-calibration of the odometry at the dock")
+            out.append("")
+            self_calibration_rows(runs, horizon, out)
     wall = time.perf_counter() - t0
     out.append(f"Wall time {wall:.0f} s (calibration {rate:,.0f} mj_step/s).")
     print("\n".join(out))

@@ -40,6 +40,7 @@ from cye.envs.human_viewer import HumanViewer, require_display
 from cye.envs.navigation import Navigator
 from cye.envs.occupancy import OccupancyGrid
 from cye.envs.odometry import Odometry
+from cye.envs.odometry_calibration import OdometryCalibration
 from cye.envs.pose_uncertainty import PoseUncertainty
 from cye.envs.reach import boxes_on_grid, nozzle_reach
 from cye.envs.swept_belief import SweptBelief
@@ -121,6 +122,9 @@ class CyeEnv(gym.Env):
         encoder_ticks: encoder counts per wheel revolution (0: exact angles).
         slip_per_metre: random slip (m per sqrt(m) of wheel travel) the robot's pose
             uncertainty allows for (`cye.envs.pose_uncertainty`).
+        self_calibrate: at every dock fix, estimate the calibration residuals from how far
+            the odometry had drifted and correct it (`cye.envs.odometry_calibration`); False
+            keeps the calibration of the episode's start.
         start_noise: std dev (m; half of it in rad) of the start pose around the dock.
         include_coverage_map: add "coverage" (cleaned fraction per cell) to the observation.
         coverage_cell: cell size (m) of that map.
@@ -153,6 +157,7 @@ class CyeEnv(gym.Env):
         encoder_noise: float = 0.0,
         encoder_ticks: int = 2048,
         slip_per_metre: float = 0.0003,
+        self_calibrate: bool = True,
         start_noise: float = 0.03,
         include_coverage_map: bool = False,
         coverage_cell: float = 0.25,
@@ -191,6 +196,7 @@ class CyeEnv(gym.Env):
         self.calibration = (wheel_radius_error, wheel_base_error, encoder_noise)
         self.encoder_ticks = encoder_ticks
         self.slip_per_metre = slip_per_metre
+        self.self_calibrate = self_calibrate
         self.rehome_sigma = rehome_sigma
         self.rehome_heading = rehome_heading
         self.start_noise = start_noise
@@ -234,6 +240,7 @@ class CyeEnv(gym.Env):
             self.calibration[1],
             slip_per_metre=self.slip_per_metre,
         )
+        self.odometry_calibration = OdometryCalibration(self.calibration[0], self.calibration[1])
         torque = float(m.actuator_forcerange[0, 1])
         self.bumper = BumpDetector(torque_limit=torque)
         self.drive = DiffDrive(W.WHEEL_RADIUS, W.WHEEL_BASE, W.MAX_WHEEL_SPEED)
@@ -348,6 +355,8 @@ class CyeEnv(gym.Env):
         mujoco.mj_step(m, d, nstep=int(0.2 / self.dt_physics))  # settle onto the floor
 
         self.odometry.calibrate(rng, *self.calibration)
+        self.odometry_calibration.reset()
+        self.pose_uncertainty.calibration = self.odometry_calibration.P.copy()
         tx, ty, tth = self._true_pose()
         s = self._sensor
         self.odometry.reset(
@@ -457,12 +466,30 @@ class CyeEnv(gym.Env):
             events.append({"kind": p.kind, "status": "failed", "error": ctrl.error})
 
     def _rezero_at_dock(self, events: list[dict[str, Any]]) -> None:
-        """Docked: the home base fixes the pose, as the real Cye re-zeroed its odometry there."""
+        """Docked: the home base fixes the pose, as the real Cye re-zeroed its odometry there;
+        how far the odometry had drifted first calibrates it (`self_calibrate`)."""
         x, y, th = self._true_pose()
+        if self.self_calibrate:
+            self._calibrate_at_dock(th)
         sd, s = self.data.sensordata, self._sensor
         self.odometry.reset(x, y, th, sd[s["left_encoder"]], sd[s["right_encoder"]])
         self._reset_uncertainty()
         events.append({"kind": "odometry", "status": "rezeroed at the dock"})
+
+    def _calibrate_at_dock(self, th: float) -> None:
+        """Estimate the calibration residuals from the heading drift the dock reveals and take
+        them out of the odometry; the pose uncertainty then assumes what is still unknown.
+        The heading alone: the position drift also holds the towed wagon's drag shifting the
+        chassis in every turn in place (centimetres, not in the random model)."""
+        self._propagate_uncertainty()  # the travel of the period so far
+        o, u = self.odometry, self.pose_uncertainty
+        drift = math.atan2(math.sin(th - o.theta), math.cos(th - o.theta))
+        residuals = self.odometry_calibration.update(
+            np.array([drift]), u.J[2:], u.Q[2:, 2:]
+        )
+        if residuals is not None:
+            o.recalibrate(residuals)
+            u.calibration = self.odometry_calibration.P.copy()
 
     def _sense(self, bumped: bool) -> Sense:
         o = self.odometry

@@ -7,7 +7,8 @@ systematic / non-systematic split, the model behind UMBmark):
   the wheel angle rounded down to a whole count (a bounded error, it does not accumulate);
 * **calibration residuals** (systematic): the wheel radii and the wheel base the odometry uses
   differ from the effective ones by relative errors drawn once per episode
-  (`calibrate`): a calibrated robot, not a perfect one;
+  (`calibrate`): a calibrated robot, not a perfect one; what the robot learns of them at its
+  dock comes out again (`recalibrate`, `cye.envs.odometry_calibration`);
 * **slip** (non-systematic): nothing here; it comes from the simulated tyre contacts (wheels
   spinning against furniture, skidding when the towed wagon pulls), so the encoders report
   wheel turns the floor did not see.
@@ -62,6 +63,14 @@ class Odometry:
         self.tick_noise = tick_noise
         self._noise = []
         self._next = 0
+
+    def recalibrate(self, residuals: np.ndarray) -> None:
+        """Take estimated calibration residuals (e_l, e_r, e_b), relative errors of the radii
+        and the wheel base in use, out of the calibration (`cye.envs.odometry_calibration`)."""
+        e_l, e_r, e_b = (float(v) for v in residuals)
+        left, right = self.radius_scale
+        self.radius_scale = (left / (1.0 + e_l), right / (1.0 + e_r))
+        self.base_scale /= 1.0 + e_b
 
     def count(self, angle: float) -> float:
         """The encoder's reading of a wheel angle: whole counts, as an angle (rad)."""

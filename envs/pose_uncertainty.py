@@ -15,7 +15,10 @@ integrates wheel travel d_l, d_r into (x, y, theta); its error has two parts:
   (the wheels creep while the towed wagon's drag swings round in a turn); bumps add a heading
   and a position kick. Q' = A Q A^T + B N B^T.
 
-``cov = J diag(sigma_e^2) J^T + Q``. `reset` (a dock fix) zeroes both.
+``cov = J P J^T + Q``, with P the covariance of the calibration residuals: the spec,
+diag(sigma_e^2), until the robot has calibrated itself at the dock
+(`cye.envs.odometry_calibration`), which sets `calibration`. `reset` (a dock fix) zeroes J and
+Q.
 """
 
 from __future__ import annotations
@@ -39,7 +42,8 @@ class PoseUncertainty:
         bump_position: float = 0.02,
     ) -> None:
         self.wheel_base = wheel_base
-        self.sigma_e = np.array([radius_error, radius_error, base_error], dtype=float)
+        #: covariance P (3 x 3) of the calibration residuals (e_l, e_r, e_b)
+        self.calibration = np.diag([radius_error**2, radius_error**2, base_error**2])
         self.slip_per_metre = slip_per_metre
         self.slip_per_radian = slip_per_radian
         self.bump_heading = bump_heading
@@ -80,7 +84,7 @@ class PoseUncertainty:
     @property
     def covariance(self) -> np.ndarray:
         """(3, 3) covariance of (x, y, theta)."""
-        return (self.J * self.sigma_e**2) @ self.J.T + self.Q
+        return self.J @ self.calibration @ self.J.T + self.Q
 
     @property
     def position_sigma(self) -> float:
