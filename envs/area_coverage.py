@@ -32,10 +32,9 @@ ones the robot goes home and starts afresh from there. A pass driven to its end 
 next to nothing new (its band lies where the trailing nozzle cannot get) is not planned again in
 its round. Backing out of a spot never pushes the wagon into what the map has behind it: with
 no room behind, the robot goes ahead instead (`_room_behind`; the short back-off after a bump
-stays). A robot its own bump marks cut off from
-the room (no path to a pass, nor to the dock) forgets the marks round it, as one replan, instead
-of counting every pass as unreachable. So a robot boxed in by obstacles ends, partial, instead of
-trying forever.
+stays). A robot its own bump marks cut off from the room (no path to a pass, nor to the dock)
+forgets the marks round it, as one replan, instead of counting every pass as unreachable. So a
+robot boxed in by obstacles ends, partial, instead of trying forever.
 
 **Re-homing**: before every lane and pass the pose uncertainty the env propagates
 (`cye.envs.pose_uncertainty`) is checked; past `rehome_sigma` (m) or `rehome_heading` (rad), or
@@ -569,9 +568,8 @@ class AreaCoverageController(Controller):
 
     def _walled_in(self, s: Sense) -> bool:
         """A pass could not be planned to: when the dock cannot be either, the robot is cut off
-        from the room on its map, and bump marks round it are what cut it off (the known map
-        has no closed pockets a robot can stand in); those within `WALLED_IN` m are forgotten.
-        True if any were."""
+        from the room on its map, most likely by bump marks round it (evidence, not walls: it
+        got where it stands). Those within `WALLED_IN` m are forgotten; True if any were."""
         if self.dock is None or not self.nav.bumps:
             return False
         try:
