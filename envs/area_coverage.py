@@ -28,7 +28,8 @@ explains (a wall) says the pose is off: the robot re-homes; a bump while turning
 wagon) drops that way into the pass for the round. Replans are bounded: `max_replans` (12) in a
 row without the swept floor growing leave the rest of a round to the next ones and end the run
 in the last round, `max_total_replans` (150) in all end it; halfway through a run of fruitless
-ones the robot goes home and starts afresh from there. A pass driven to its end that swept
+ones the robot goes home and starts afresh from there (if its pose has drifted half-way to the
+re-homing bound: otherwise the trip re-zeroes nothing). A pass driven to its end that swept
 next to nothing new (its band lies where the trailing nozzle cannot get) is not planned again in
 its round. Backing out of a spot never pushes the wagon into what the map has behind it: with
 no room behind, the robot goes ahead instead (`_room_behind`; the short back-off after a bump
@@ -114,6 +115,9 @@ LEAD_CLEARANCE = 0.45
 REPOSITION_STEPS = (0.2, -0.15, 0.4, -0.3, 0.6)
 #: Bump marks within this distance (m) of a robot they cut off from the room are forgotten.
 WALLED_IN = 1.0
+#: Fruitless replans send the robot home only once its pose uncertainty is this share of the
+#: re-homing bound (`_stuck`).
+STUCK_SHARE = 0.5
 #: Reversing, the wagon trails this far (m) behind its hitch, and keeps this clearance (m, on
 #: the map: its 0.195 m half-width less a grid cell) from what it would be pushed into.
 WAGON_REACH, WAGON_CLEARANCE = 0.45, 0.15
@@ -353,8 +357,15 @@ class AreaCoverageController(Controller):
 
     def _stuck(self, s: Sense) -> bool:
         """Half the bound of fruitless replans used up: leave the spot for the dock (once per
-        run of them) and resume from there, away from what it kept running into."""
+        run of them) and resume from there, away from what it kept running into; only when
+        the pose has drifted `STUCK_SHARE` of the way to the re-homing bound, so that the trip
+        also re-zeroes something (else it only costs time and counts as a re-homing)."""
         if self._stalled != self.max_replans // 2 or self._homing or not self._can_home(s.t):
+            return False
+        if (
+            s.position_sigma < STUCK_SHARE * self.rehome_sigma
+            and s.heading_sigma < STUCK_SHARE * self.rehome_heading
+        ):
             return False
         self._go_home(s)
         return True

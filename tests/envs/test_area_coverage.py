@@ -244,3 +244,16 @@ def test_a_run_it_could_not_get_into_is_not_planned_again_from_the_same_side(emp
     assert ctrl.round == 1
     entries = [ctrl._ends[0]] + _entries(ctrl.plan)
     assert min(np.hypot(*(np.array(entries) - entry).T)) > 0.3
+
+
+def test_fruitless_replans_send_the_robot_home_only_when_the_dock_would_also_fix_its_pose(
+    empty_room,
+):
+    from dataclasses import replace
+
+    ctrl, sense = _controller(empty_room)
+    ctrl._stalled = ctrl.max_replans // 2  # halfway through a run of fruitless replans
+    assert not ctrl._stuck(replace(sense, position_sigma=0.01))  # sure of its pose: stays
+    assert not ctrl._homing
+    assert ctrl._stuck(replace(sense, position_sigma=0.8 * ctrl.rehome_sigma))
+    assert ctrl._homing
