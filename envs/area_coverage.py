@@ -212,7 +212,6 @@ class AreaCoverageController(Controller):
         self.replans = 0
         self.rehomes = 0
         self.wall_contacts = 0
-        self.lost = False  # it bumped its way home and gave the dock up (for `HOME_HOLD` s)
         self.rezero_requested = False
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
@@ -596,10 +595,8 @@ class AreaCoverageController(Controller):
         behind it (trailing the way the robot believes) keeps clear of what it would be
         pushed into."""
         c, si = math.cos(s.theta), math.sin(s.theta)
-        here = min(ROBOT_HALF_WIDTH, self._clearance_at(s.x, s.y))
-        for d in np.arange(0.05, distance + 1e-9, 0.05):
-            if self._clearance_at(s.x - d * c, s.y - d * si) < here:
-                return False
+        if not self._clear_along(s, -distance, min(ROBOT_HALF_WIDTH, self._clearance_at(s.x, s.y))):
+            return False
         phi = s.theta if self.belief.phi is None else self.belief.phi
         hx = s.x - (distance + self.belief.hitch) * c
         hy = s.y - (distance + self.belief.hitch) * si
@@ -612,11 +609,19 @@ class AreaCoverageController(Controller):
     def _room_ahead(self, s: Sense, distance: float) -> np.ndarray | None:
         """The point `distance` m straight ahead when the chassis keeps its half-width from
         everything on the map on the way there; else None."""
+        if not self._clear_along(s, distance, ROBOT_HALF_WIDTH):
+            return None
+        return np.array([s.x + distance * math.cos(s.theta), s.y + distance * math.sin(s.theta)])
+
+    def _clear_along(self, s: Sense, distance: float, clearance: float) -> bool:
+        """Whether the robot's centre keeps `clearance` from everything on the map all the way
+        `distance` m along its heading (< 0: backwards), sampled every 5 cm."""
         c, si = math.cos(s.theta), math.sin(s.theta)
-        for d in np.arange(0.05, distance + 1e-9, 0.05):
-            if self._clearance_at(s.x + d * c, s.y + d * si) < ROBOT_HALF_WIDTH:
-                return None
-        return np.array([s.x + distance * c, s.y + distance * si])
+        sign = math.copysign(1.0, distance)
+        for d in np.arange(0.05, abs(distance) + 1e-9, 0.05):
+            if self._clearance_at(s.x + sign * d * c, s.y + sign * d * si) < clearance:
+                return False
+        return True
 
     def _with_leads(self, path: np.ndarray) -> np.ndarray:
         """An edge path with a lead-in and a lead-out: the robot merges onto it and leaves it
@@ -805,8 +810,7 @@ class AreaCoverageController(Controller):
         # control steps queued after a bump's back-off or an escape
         if self.step is not None and self.step[0] in ("next", "replan", "rehome", "leave", "lost"):
             kind = self.step[0]
-            if kind == "lost":  # the dock is not where it believes: carry on without it
-                self.lost = True
+            if kind == "lost":  # the dock is not where it believes: carry on without it a while
                 self._home_hold = s.t + HOME_HOLD
                 self._replan(s)
             elif kind == "leave":  # arc away from the wall, then the next pass

@@ -114,8 +114,9 @@ class Navigator:
         self.version += 1
 
     def forget_bumps_near(self, x: float, y: float, radius: float) -> int:
-        """Forget the bumps within `radius` m of (x, y); returns how many. For a robot its own
-        marks wall in: it stands there, and it got there, so some of them are wrong."""
+        """Forget the bumps within `radius` m of (x, y); returns how many. For a goal blocked
+        only by bumps (`check_goal`), and for a robot its own marks wall in: it stands there,
+        and it got there, so some of them are wrong."""
         kept = [
             (b, t)
             for b, t in zip(self.bumps, self.bump_times, strict=True)
@@ -152,12 +153,7 @@ class Navigator:
         ):
             return reason
         reach = self.bump_radius + self.planner.hard_radius + self.known.resolution
-        kept = [
-            (b, t)
-            for b, t in zip(self.bumps, self.bump_times, strict=True)
-            if (b[0] - x) ** 2 + (b[1] - y) ** 2 > reach**2
-        ]
-        self._rebuild([b for b, _ in kept], [t for _, t in kept])
+        self.forget_bumps_near(x, y, reach)
         return None
 
 

@@ -17,8 +17,9 @@ grows slower once the robot knows its wheels better. Lanes driven back and forth
 enough to tell the radius mismatch (it bends straight runs) from the wheel-base error (it
 scales turns).
 
-A fix whose drift the model cannot explain (its Mahalanobis distance z^T S^-1 z beyond `gate`:
-the wheels spun while the robot was wedged, or something pushed it) is not used.
+A fix whose drift the model cannot explain (its Mahalanobis distance z^T S^-1 z beyond the
+chi-square 99.9 % point, `GATES`: the wheels spun while the robot was wedged, or something
+pushed it) is not used.
 """
 
 from __future__ import annotations
@@ -58,15 +59,15 @@ class OdometryCalibration:
         S = J @ self.P @ J.T + Q
         if not np.all(np.isfinite(S)) or np.trace(S) < 1e-12:
             return None
-        try:
-            S_inv_z = np.linalg.solve(S, z)
+        try:  # S^-1 [z, J P] in one solve
+            solved = np.linalg.solve(S, np.column_stack([z, J @ self.P]))
         except np.linalg.LinAlgError:
             return None
-        self.last_distance = float(z @ S_inv_z)
+        self.last_distance = float(z @ solved[:, 0])
         if self.last_distance > GATES[len(z)]:
             self.rejected += 1
             return None
-        K = np.linalg.solve(S, J @ self.P).T  # P J^T S^-1 (S and P are symmetric)
+        K = solved[:, 1:].T  # P J^T S^-1 (S and P are symmetric)
         I_KJ = np.eye(3) - K @ J  # K is (3, m)
         self.P = I_KJ @ self.P @ I_KJ.T + K @ Q @ K.T
         self.updates += 1
