@@ -53,11 +53,22 @@ class OdometryCalibration:
         heading wrapped), `J` (m, 3) their sensitivity to the residuals and `Q` (m, m) the
         random part's covariance since the last fix. Returns the estimate e_hat (3,) to take
         out of the odometry, or None when the fix tells nothing (no travel) or is an outlier
-        (beyond the chi-square 99.9 % point, `GATES`)."""
+        (beyond the chi-square 99.9 % point, `GATES`). Raises ValueError, changing nothing, for
+        shapes that do not match or values that are not finite."""
         z = np.atleast_1d(np.asarray(z, dtype=float))
-        J, Q = np.atleast_2d(J), np.atleast_2d(Q)
+        J = np.atleast_2d(np.asarray(J, dtype=float))
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        m = len(z)
+        if z.ndim != 1 or m not in GATES or J.shape != (m, 3) or Q.shape != (m, m):
+            raise ValueError(
+                f"a dock fix needs z (m,), J (m, 3) and Q (m, m) with m in 1..3, got shapes "
+                f"{z.shape}, {J.shape}, {Q.shape}"
+            )
+        for name, value in (("z", z), ("J", J), ("Q", Q)):
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"a dock fix's {name} must be finite, got {value.tolist()}")
         S = J @ self.P @ J.T + Q
-        if not np.all(np.isfinite(S)) or np.trace(S) < 1e-12:
+        if np.trace(S) < 1e-12:
             return None
         try:  # S^-1 [z, J P] in one solve
             solved = np.linalg.solve(S, np.column_stack([z, J @ self.P]))

@@ -135,3 +135,21 @@ def test_without_self_calibration_the_dock_only_rezeroes():
     assert env.odometry.radius_scale == (1.0 - 0.001, 1.0 + 0.001)
     assert env.odometry_calibration.updates == 0
     assert np.array_equal(env.pose_uncertainty.calibration, spec)
+
+
+@pytest.mark.parametrize(
+    "z, J, Q, words",
+    [
+        ([math.nan], np.ones((1, 3)), np.eye(1), "z must be finite"),
+        ([0.01], np.full((1, 3), math.inf), np.eye(1), "J must be finite"),
+        ([0.01], np.ones((2, 3)), np.eye(1), "got shapes"),  # J's rows do not match z
+        ([0.01, 0.02], np.ones((2, 3)), np.eye(1), "got shapes"),  # nor Q's
+        (np.zeros(4), np.ones((4, 3)), np.eye(4), "got shapes"),  # a pose has 3 rows at most
+    ],
+)
+def test_a_malformed_dock_fix_is_refused_and_changes_nothing(z, J, Q, words):
+    cal = OdometryCalibration(radius_error=0.001, base_error=0.003)
+    before = cal.P.copy()
+    with pytest.raises(ValueError, match=words):
+        cal.update(np.asarray(z), J, Q)
+    assert np.array_equal(cal.P, before) and cal.updates == cal.rejected == 0
