@@ -3,7 +3,7 @@ recognizers").
 
     python bench/recognizers.py            # full run (~10-15 min on 2 cores)
     python bench/recognizers.py --quick    # a smaller run (~2-3 min)
-    python bench/recognizers.py --rejection-only   # only (d), ~4 min
+    python bench/recognizers.py --rejection-only   # only (d), ~8 min
     python bench/recognizers.py --recordings DIR... [--held-out K] --skip-real --skip-speed
                                            # (a) on recorded sessions (docs/RECORDINGS.md:
                                            #  cye record, the console, a lab's own data)
@@ -32,19 +32,20 @@ Tasks:
 (c) speed: the spotter's streaming rate against 60 Hz real time; batched scoring and one EM
     iteration of a GMM-HMM, this package against hmmlearn, frames/s on the same data.
 (d) rejection (issue 14): false gesture symbols per minute per hand on idle motion (a minute of
-    non-gesture movement per held-out user) and on gestures outside the vocabulary (streams of
-    the held-out users decoded by a recogniser trained like the measured one without two of
-    the gestures), and the symbol accuracy on the vocabulary. The calibration rule (``RULE``)
-    sets (threshold, min_duration) on calibration users (held out from training and test)
-    from the vocabulary and idle motion alone: the duration bound keeps >= 99 % of the correct
-    detections, the threshold is the most accurate one with <= 1 false symbol per minute per
-    hand on idle motion. The bench compares the rule's setting with the recogniser's defaults,
-    then measures the defaults (and, side by side, the rule's setting, no duration bound and
-    the earlier default (0.999, 0.5)) on the test users with the evaluation's unknown
-    gestures (turn, precision_grasp), which nothing else sees; for this bench's recogniser and
-    the agent's default one (`cye.recognition.simulated.train_gesture_recognizer`). Goals:
-    <= 1 false symbol per minute per hand, >= 97 % symbol accuracy. ``--rejection-only`` runs
-    (d) alone on (a)'s default-users data (~4 min).
+    non-gesture movement per user) and on gestures outside the vocabulary (streams decoded by a
+    recogniser trained like the measured one without two of the gestures), and the symbol
+    accuracy on the vocabulary, on 12 test users drawn apart from training and calibration.
+    The calibration rule (``RULE``) sets (threshold, min_duration, max_misfit) on 12
+    calibration users (held out from training and test) from the vocabulary and idle motion
+    alone: the duration and motion-misfit bounds each keep >= 99 % of the correct detections,
+    the threshold is the most accurate one with <= 1 false symbol per minute per hand on idle
+    motion. The bench compares the rule's setting with the recogniser's defaults, then
+    measures the defaults (and, side by side, the threshold alone and the defaults without the
+    misfit bound) on the test users with the evaluation's unknown gestures (turn,
+    precision_grasp), which nothing else sees; for this bench's recogniser and the agent's
+    default one (`cye.recognition.simulated.train_gesture_recognizer`). Goals: <= 1 false
+    symbol per minute per hand, >= 97 % symbol accuracy. ``--rejection-only`` runs (d) alone
+    on (a)'s default-users recogniser (~8 min).
 
 Writes ``<out>/recognizers.md`` (tables) and ``<out>/recognizers.png`` (plot).
 """
@@ -440,7 +441,7 @@ def bench_gloves(args: argparse.Namespace, tag: str, calibration_error: float,
                f"adaptation with pointing correction {res['point_err']['MLLR diag']:.3f} m; "
                f"waive direction error (median) {res['waive_err']:.1f} deg")
     if baselines:  # the default users' run: the rejection measurement too
-        res["rejection"] = bench_rejection(args, rec, train, test)
+        res["rejection"] = bench_rejection(args, rec, train)
     if not baselines or args.skip_baselines:
         return res
 
@@ -699,7 +700,9 @@ def bench_speed(args: argparse.Namespace) -> dict:
 # ============================================================================ (d) rejection
 THRESHOLDS = (0.0, 0.5, 0.9, 0.97, 0.99, 0.995, 0.999)
 DURATION_STEP = 0.05  # the calibration rule's grid of min_duration
-KEEP = 0.99  # share of the vocabulary's correct detections the duration bound must keep
+MISFIT_STEP = 0.25  # and of max_misfit
+KEEP = 0.99  # share of the vocabulary's correct detections each bound must keep
+NO_BOUND = float(np.finfo(float).max)  # a max_misfit that measures the misfit, rejects nothing
 UNKNOWN = ("turn", "precision_grasp")  # the evaluation's unknown gestures: seen by nothing else
 STAND_IN = ("waive", "power_grasp")  # stand-in unknowns on the calibration users: choose nothing
 GOAL_RATE, GOAL_ACC = 1.0, 0.97
@@ -708,19 +711,21 @@ RULE = (
     f"gesture, no test user): for each threshold of {THRESHOLDS}, min_duration = the "
     f"largest multiple of {DURATION_STEP} that keeps >= {KEEP:.0%} of the vocabulary's correct "
     "detections that the threshold keeps (for each labelled gesture the longest detection of "
-    "its label on it); then the threshold with the best symbol accuracy among those with <= "
+    f"its label on it), and max_misfit = the smallest multiple of {MISFIT_STEP} that keeps >= "
+    f"{KEEP:.0%} of those the threshold and min_duration keep; then the threshold with the best "
+    "symbol accuracy among those with <= "
     f"{GOAL_RATE:g} false symbol per minute per hand on idle motion (ties: the higher). Not "
     "stand-in unknowns: the gestures outside the evaluation pair (waive, power_grasp) are long "
     "deliberate motions that a recogniser trained without them spots as whole, confident "
     "performances of a neighbouring gesture, so no (threshold, min_duration) keeps the "
     "vocabulary and rejects them (their rate at the rule's setting is shown below); a bound "
-    "read off the vocabulary's own durations follows from what must be kept.")
+    "read off the vocabulary's own durations and motion follows from what must be kept.")
 
 
 class _Detections:
     """Every detection of both hands of a recording with the rejection off (threshold 0, no
-    duration bound): (Symbol, frames); decoded once per (model, recording), since both bounds
-    only filter the final path's words."""
+    duration bound, no misfit bound): (Symbol, frames, misfit); decoded once per (model,
+    recording), since the bounds only filter the final path's words."""
 
     def __init__(self) -> None:
         self._cache: dict = {}
@@ -732,23 +737,27 @@ class _Detections:
         if key not in self._cache:
             out = []
             for h in HANDS:
-                sp = model.spotter(threshold=0.0, min_frames=model.min_frames(0.0))
+                sp = model.spotter(threshold=0.0, min_frames=model.min_frames(0.0),
+                                   max_misfit=NO_BOUND)
                 for d in sp.decode(model.features(r, h), r.t):
                     out.append((Symbol("gesture", d.label, d.start_time, d.end_time,
-                                       d.confidence, h), d.end - d.start + 1))
+                                       d.confidence, h), d.end - d.start + 1, d.misfit))
             self._cache[key] = (model, r, out)  # holding model and r keeps their ids unique
         return self._cache[key][2]
 
 
-def _setting(dets: _Detections, thr: float, md: float):  # noqa: ANN202
-    """keep(model, recording): the symbols a (threshold, min_duration) setting emits."""
+def _setting(dets: _Detections, thr: float, md: float, mm: float | None):  # noqa: ANN202
+    """keep(model, recording): the symbols a (threshold, min_duration, max_misfit) setting
+    emits (max_misfit None: no misfit bound)."""
     bounds: dict = {}
+    mm = NO_BOUND if mm is None else mm
 
     def keep(model: GestureRecognizer, r) -> list:  # noqa: ANN001
         if id(model) not in bounds:
             bounds[id(model)] = (model, model.min_frames(md))
         mf = bounds[id(model)][1]
-        return [s for s, n in dets(model, r) if s.confidence >= thr and n >= mf[s.name]]
+        return [s for s, n, m in dets(model, r)
+                if s.confidence >= thr and n >= mf[s.name] and m <= mm]
     return keep
 
 
@@ -799,28 +808,29 @@ def _decoded(model: GestureRecognizer, r) -> list:  # noqa: ANN001
 
 
 def correct_lengths(model: GestureRecognizer, users: list[dict], dets: _Detections
-                    ) -> list[tuple[str, int, float]]:
-    """(label, frames, confidence) of the vocabulary's correct detections on the users'
-    streams with the rejection off: for each labelled gesture, the longest detection of its
-    label on its hand that overlaps it (a gesture with none is a deletion whatever the
+                    ) -> list[tuple[str, int, float, float]]:
+    """(label, frames, confidence, misfit) of the vocabulary's correct detections on the
+    users' streams with the rejection off: for each labelled gesture, the longest detection of
+    its label on its hand that overlaps it (a gesture with none is a deletion whatever the
     bounds)."""
     out = []
     for u in users:
         found = dets(model, u["stream"])
         for g in u["stream"].gestures():
-            hits = [(k, s.confidence) for s, k in found if s.source == g.hand
+            hits = [(k, s.confidence, m) for s, k, m in found if s.source == g.hand
                     and s.name == g.name and s.start < g.end and g.start < s.end]
             if hits:
                 out.append((g.name, *max(hits)))
     return out
 
 
-def calibrate_min_duration(model: GestureRecognizer, correct: list[tuple[str, int, float]],
+def calibrate_min_duration(model: GestureRecognizer,
+                           correct: list[tuple[str, int, float, float]],
                            threshold: float) -> tuple[float, float, int]:
     """The rule's min_duration at ``threshold``: the largest multiple of DURATION_STEP whose
     bounds (`GestureRecognizer.min_frames`) keep >= KEEP of the correct detections the
     threshold keeps; returns it, the share it keeps and their number."""
-    lengths = [(c, n) for c, n, conf in correct if conf >= threshold]
+    lengths = [(c, n) for c, n, conf, _ in correct if conf >= threshold]
     best, kept_best = 0.0, 1.0
     for k in range(1, int(round(1.0 / DURATION_STEP)) + 1):
         md = round(k * DURATION_STEP, 10)
@@ -832,73 +842,91 @@ def calibrate_min_duration(model: GestureRecognizer, correct: list[tuple[str, in
     return best, kept_best, len(lengths)
 
 
+def calibrate_max_misfit(model: GestureRecognizer, correct: list[tuple[str, int, float, float]],
+                         threshold: float, min_duration: float) -> tuple[float, float]:
+    """The rule's max_misfit at (``threshold``, ``min_duration``): the smallest multiple of
+    MISFIT_STEP that keeps >= KEEP of the correct detections those two keep; returns it and
+    the share it keeps."""
+    mf = model.min_frames(min_duration)
+    misfits = np.array([m for c, n, conf, m in correct if conf >= threshold and n >= mf[c]])
+    if not misfits.size:
+        return MISFIT_STEP, 0.0
+    q = float(np.quantile(misfits, KEEP, method="higher"))
+    bound = max(1, math.ceil(q / MISFIT_STEP - 1e-9)) * MISFIT_STEP
+    return bound, float(np.mean(misfits <= bound))
+
+
 def calibrate(model: GestureRecognizer, users: list[dict], dets: _Detections
-              ) -> tuple[tuple[float, float] | None, dict]:
+              ) -> tuple[tuple[float, float, float] | None, dict]:
     """The rule (RULE) on the calibration ``users``: for each of THRESHOLDS its min_duration
-    (`calibrate_min_duration`), then the threshold with the best symbol accuracy among those
-    with <= GOAL_RATE false symbols per minute per hand on idle motion (ties: the higher).
-    Returns (threshold, min_duration), None if no threshold meets the idle goal, and
-    {threshold: {min_duration, kept, n, idle, acc}}."""
+    (`calibrate_min_duration`) and max_misfit (`calibrate_max_misfit`), then the threshold
+    with the best symbol accuracy among those with <= GOAL_RATE false symbols per minute per
+    hand on idle motion (ties: the higher). Returns (threshold, min_duration, max_misfit),
+    None if no threshold meets the idle goal, and {threshold: {min_duration, kept, n,
+    max_misfit, kept_misfit, idle, acc}}."""
     correct = correct_lengths(model, users, dets)
     table = {}
     for thr in THRESHOLDS:
         md, kept, n = calibrate_min_duration(model, correct, thr)
-        keep = _setting(dets, thr, md)
-        table[thr] = {"min_duration": md, "kept": kept, "n": n,
-                      "idle": idle_rate(model, users, keep), "acc": accuracy(model, users, keep)}
+        mm, kept_mm = calibrate_max_misfit(model, correct, thr, md)
+        keep = _setting(dets, thr, md, mm)
+        table[thr] = {"min_duration": md, "kept": kept, "n": n, "max_misfit": mm,
+                      "kept_misfit": kept_mm, "idle": idle_rate(model, users, keep),
+                      "acc": accuracy(model, users, keep)}
     ok = [t for t, r in table.items() if r["idle"] <= GOAL_RATE]
     if not ok:
         return None, table
     thr = max(ok, key=lambda t: (round(table[t]["acc"], 6), t))
-    return (thr, table[thr]["min_duration"]), table
+    return (thr, table[thr]["min_duration"], table[thr]["max_misfit"]), table
 
 
-def joint_rule(tables: dict[str, dict]) -> tuple[float, float]:
+def joint_rule(tables: dict[str, dict]) -> tuple[float, float, float]:
     """The rule for several recognisers' `calibrate` tables together (the defaults serve
-    them all): per threshold the smallest min_duration (each keeps >= KEEP), the highest idle
-    rate and the mean accuracy, then the threshold as in `calibrate` (the highest threshold
-    when none meets the idle goal)."""
+    them all): per threshold the smallest min_duration and the largest max_misfit (each keeps
+    >= KEEP), the highest idle rate and the mean accuracy, then the threshold as in
+    `calibrate` (the highest threshold when none meets the idle goal)."""
     joint = {t: {"min_duration": min(tb[t]["min_duration"] for tb in tables.values()),
+                 "max_misfit": max(tb[t]["max_misfit"] for tb in tables.values()),
                  "idle": max(tb[t]["idle"] for tb in tables.values()),
                  "acc": float(np.mean([tb[t]["acc"] for tb in tables.values()]))}
              for t in THRESHOLDS}
     ok = [t for t, r in joint.items() if r["idle"] <= GOAL_RATE]
     thr = max(ok, key=lambda t: (round(joint[t]["acc"], 6), t)) if ok else max(THRESHOLDS)
-    return thr, joint[thr]["min_duration"]
+    return thr, joint[thr]["min_duration"], joint[thr]["max_misfit"]
 
 
-def bench_rejection(args: argparse.Namespace, rec: GestureRecognizer, train: list,
-                    test_users: list) -> dict:
-    """(d): (threshold, min_duration) by the calibration rule (RULE) on calibration users,
-    compared with the recogniser's defaults, then measured on the test users with the
-    evaluation's unknown gestures; this bench's recogniser and the agent's default one."""
+def bench_rejection(args: argparse.Namespace, rec: GestureRecognizer, train: list) -> dict:
+    """(d): (threshold, min_duration, max_misfit) by the calibration rule (RULE) on
+    calibration users, compared with the recogniser's defaults, then measured on test users
+    with the evaluation's unknown gestures; this bench's recogniser and the agent's default
+    one."""
     from cye.recognition.simulated import simulated_recordings
 
-    n_cal, idle_s = (2, 30.0) if args.quick else (6, 60.0)
+    n_cal, n_test, idle_s = (2, 2, 30.0) if args.quick else (12, 12, 60.0)
     tqdm.write(f"\n== (d) rejection: {idle_s:.0f} s of idle motion per held-out user; unknown "
                "gestures: streams decoded by a recogniser trained without them")
-    tqdm.write(f"  calibration: {n_cal} users outside training and test; evaluation: the "
-               f"{len(test_users)} test users, unknown gestures {', '.join(UNKNOWN)} (used by no "
-               "calibration, no training of a rejection and no choice of a setting)")
+    tqdm.write(f"  calibration: {n_cal} users outside training and test; evaluation: {n_test} "
+               f"other users, unknown gestures {', '.join(UNKNOWN)} (used by no calibration, no "
+               "training of a rejection and no choice of a setting)")
     tqdm.write("  " + RULE)
 
-    def users(seed: int, ids: range, profiles: list | None = None) -> list[dict]:
+    def users(seed: int, ids: range) -> list[dict]:
         rng = np.random.default_rng(seed)
         out = []
-        for k, i in enumerate(ids):
-            u = profiles[k] if profiles is not None else sample_user(rng, i)
+        for i in ids:
+            u = sample_user(rng, i)
             out.append({"idle": generate_recording(u, [], rng, lead=idle_s, tail=0.0),
                         "stream": generate_recording(u, 28 if not args.quick else 21, rng)})
         return out
 
     cal = users(args.seed + 5000, range(5000, 5000 + n_cal))
-    test = users(args.seed + 6000, range(len(test_users)), [r.user for r in test_users])
+    test = users(args.seed + 6000, range(6000, 6000 + n_test))
     agent = train_gesture_recognizer(args.seed)
     agent_train = simulated_recordings(args.seed)
     models = {"bench recogniser": (rec, train), "agent's default recogniser": (agent,
                                                                                agent_train)}
     dflt = GestureRecognizer()
-    default = (dflt.threshold, dflt.min_duration)
+    default = (dflt.threshold, dflt.min_duration, dflt.max_misfit)
     dets = _Detections()
     out: dict = {"default": default}
     open_sets, tables = {}, {}
@@ -910,23 +938,25 @@ def bench_rejection(args: argparse.Namespace, rec: GestureRecognizer, train: lis
                 open_sets[name][names].fit([_without(r, names) for r in model_train])
         own, tables[name] = calibrate(model, cal, dets)
         tqdm.write(f"  {name}, calibration users, per threshold: the rule's min_duration (share "
-                   "of the correct detections the threshold keeps that it keeps), idle false "
-                   "symbols /min/hand, symbol accuracy")
+                   "of the correct detections the threshold keeps that it keeps) and max_misfit "
+                   "(share of those it keeps), idle false symbols /min/hand, symbol accuracy")
         for t, r in tables[name].items():
             mark = " <- its own rule" if own is not None and t == own[0] else ""
             tqdm.write(f"    threshold {t:6.3f}: min_duration {r['min_duration']:4.2f} "
-                       f"({100 * r['kept']:5.1f} % of {r['n']:3d}), idle {r['idle']:5.2f}, "
-                       f"accuracy {100 * r['acc']:6.2f} %{mark}")
+                       f"({100 * r['kept']:5.1f} % of {r['n']:3d}), max_misfit "
+                       f"{r['max_misfit']:5.2f} ({100 * r['kept_misfit']:5.1f} %), idle "
+                       f"{r['idle']:5.2f}, accuracy {100 * r['acc']:6.2f} %{mark}")
     rule = joint_rule(tables)
     tqdm.write(f"  the rule for both recognisers (per threshold the smaller min_duration, the "
-               f"higher idle rate, the mean accuracy): threshold {rule[0]}, min_duration "
-               f"{rule[1]:g}; GestureRecognizer's defaults {default}: "
+               f"larger max_misfit, the higher idle rate, the mean accuracy): threshold "
+               f"{rule[0]}, min_duration {rule[1]:g}, max_misfit {rule[2]:g}; "
+               f"GestureRecognizer's defaults {default}: "
                f"{'the same' if rule == default else 'DIFFERENT'}")
-    thr, md = rule
+    thr, md, mm = rule
     out["rule"] = rule
     for name, (model, _) in models.items():
         stand_in = unknown_rate(open_sets[name][STAND_IN], STAND_IN, cal,
-                                _setting(dets, thr, md))
+                                _setting(dets, thr, md, mm))
         tqdm.write(f"  {name}: stand-in unknowns {', '.join(STAND_IN)} on the calibration users "
                    f"at the rule's setting (shown, chose nothing): {stand_in:.2f} false "
                    "symbols /min/hand")
@@ -936,22 +966,26 @@ def bench_rejection(args: argparse.Namespace, rec: GestureRecognizer, train: lis
               "acc": accuracy(model, test, _decoded)}
         met = te["idle"] <= GOAL_RATE and te["unknown"] <= GOAL_RATE and te["acc"] >= GOAL_ACC
         tqdm.write(f"  {name}, test users ({len(test)}), defaults threshold {default[0]}, "
-                   f"min_duration {default[1]}: idle {te['idle']:.2f} /min/hand, unknown "
+                   f"min_duration {default[1]}, max_misfit {default[2]}: idle "
+                   f"{te['idle']:.2f} /min/hand, unknown "
                    f"gestures {te['unknown']:.2f} /min/hand, symbol accuracy "
                    f"{100 * te['acc']:.2f} % (goals <= 1 /min, >= 97 %: "
                    f"{'met' if met else 'NOT met'})")
         compare = {}
-        # no duration bound; the earlier default, chosen by inspection of turn and
-        # precision_grasp (shown for comparison only); the rule's setting
-        for setting in dict.fromkeys([(0.999, 0.0), (0.999, 0.5), rule]):
+        # no bound but the threshold; the defaults without the misfit bound (the rule of
+        # before it); the rule's setting
+        for setting in dict.fromkeys([(default[0], 0.0, None), (default[0], default[1], None),
+                                      rule]):
             keep = _setting(dets, *setting)
             compare[setting] = {"idle": idle_rate(model, test, keep),
                                 "unknown": unknown_rate(test_open, UNKNOWN, test, keep),
                                 "acc": accuracy(model, test, keep)}
-        tqdm.write("    same run, same test users, other settings (threshold, min_duration): "
+        tqdm.write("    same run, same test users, other settings (threshold, min_duration, "
+                   "max_misfit): "
                    + "; ".join(f"{s}: idle {r['idle']:.2f}, unknown {r['unknown']:.2f} "
                                f"/min/hand, {100 * r['acc']:.2f} %" for s, r in compare.items()))
-        row(f"rejection {name}", f"thr {default[0]}, dur {default[1]}", te["acc"], None, None,
+        row(f"rejection {name}", f"thr {default[0]}, dur {default[1]}, misfit {default[2]}",
+            te["acc"], None, None,
             f"idle {te['idle']:.2f}/min/hand, unknown {te['unknown']:.2f}/min/hand")
         out[name] = {"calibration": tables[name], "stand_in": stand_in,
                      "test": te, "met": met, "compare": compare}
@@ -965,8 +999,7 @@ def rejection_only(args: argparse.Namespace) -> dict:
     rec = GestureRecognizer(n_iter=5 if args.quick else 10)
     with num_threads(1):
         rec.fit(data["train"])
-    return {"tag": "default users", "rejection": bench_rejection(args, rec, data["train"],
-                                                                 data["test"])}
+    return {"tag": "default users", "rejection": bench_rejection(args, rec, data["train"])}
 
 
 # ============================================================================ output
@@ -1000,8 +1033,8 @@ def write_report(out: Path, glove: list[dict], real: dict, speed: dict, wall: fl
             continue
         for name in ("bench recogniser", "agent's default recogniser"):
             te = rej[name]["test"]
-            lines.append(f"- rejection, {name}, default threshold and min_duration "
-                         f"{rej['default']}: "
+            lines.append(f"- rejection, {name}, default threshold, min_duration and "
+                         f"max_misfit {rej['default']}: "
                          f"{te['idle']:.2f} false symbols/min/hand on idle motion, "
                          f"{te['unknown']:.2f} on unknown gestures, symbol accuracy "
                          f"{100 * te['acc']:.2f} % (goals <= 1/min, >= 97 %: "
@@ -1082,7 +1115,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--held-out", type=int, default=1,
                    help="with --recordings: users held out for testing (default 1)")
     p.add_argument("--rejection-only", action="store_true",
-                   help="only (d) rejection, on (a)'s default-users recogniser and test users")
+                   help="only (d) rejection, on (a)'s default-users recogniser")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()

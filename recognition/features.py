@@ -52,7 +52,8 @@ from cye.recognition.glove.device import (
     valid_frames,
 )
 
-__all__ = ["FEATURE_NAMES", "N_FEATURES", "FeatureExtractor", "hand_features"]
+__all__ = ["FEATURE_NAMES", "MOTION_FEATURES", "N_FEATURES", "FeatureExtractor",
+           "hand_features"]
 
 FEATURE_NAMES: tuple[str, ...] = (
     *(f"{n}" for n in SENSOR_NAMES),
@@ -62,6 +63,14 @@ FEATURE_NAMES: tuple[str, ...] = (
     "elevation", "roll", "d_elevation", "d_roll", "d_azimuth",
 )
 N_FEATURES = len(FEATURE_NAMES)
+#: Indices of the arm's motion features: the wrist's velocity and the forearm's rates, from the
+#: tracker, in physical units whatever the user's glove calibration. Whether a segment moves the
+#: way a gesture model does is judged on them (`cye.recognition.spotting`, motion misfit): the
+#: joint angles carry the calibration's offsets and the joint velocities its gains (one
+#: simulated user's mis-scaled abduction sensor departs from every model on that velocity).
+MOTION_FEATURES: tuple[int, ...] = tuple(
+    FEATURE_NAMES.index(n)
+    for n in ("speed_horizontal", "velocity_z", "d_elevation", "d_roll", "d_azimuth"))
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:

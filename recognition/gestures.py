@@ -35,33 +35,39 @@ without it (a Grasp's end may move by a frame).
 
 Rejection (idle motion and gestures outside the vocabulary): a spotted gesture is emitted only
 if (a) its confidence (`cye.recognition.spotting`: the softmax over all models of their
-per-frame log-likelihoods of the segment) reaches ``threshold``, and (b) it lasts at least
-``min_duration`` times its model's expected duration (`GestureRecognizer.min_frames`). Why
-these two and not a garbage model of non-vocabulary motion or Lee & Kim's threshold model:
-(a) already rejects idle motion, which the filler model explains better than any gesture; an
-unknown gesture, though, is a deliberate hand shape that neither the filler nor any gesture
-fits, and the spotter explains it as filler around a short burst of the nearest gesture (the
-approach towards that gesture's shape), often with a confidence near 1. Such a burst is much
-shorter than a real performance of the gesture, which passes through all of its model's
-left-right states; the model's own expected duration (from its transitions and exit
-probability, no extra data) is the natural scale, so the bound follows the gesture set and
-an adapted or retrained model. A Lee & Kim threshold model (an ergodic model of all gesture
-states) was tried on the same detections: its likelihood ratio separated unknown gestures
-less cleanly from correct ones of the held-out users, whose fit is looser, and a garbage model
-would have to be trained on made-up "unknown" motion, which the evaluation's unknown gestures
-must not be. The defaults come from a calibration rule that sees neither the evaluation's
-unknown gestures nor its test users (bench/recognizers.py, "(d) rejection", ``RULE``): on
-simulated users held out from training and test, ``min_duration`` is the largest multiple of
-0.05 that keeps at least 99 % of the vocabulary's correct detections that pass the threshold,
-and ``threshold`` is the one of a fixed grid with the best symbol accuracy among those with at
-most one false symbol per minute per hand on idle motion, for the bench's recogniser and the
-agent's default one together. The rule asks only for vocabulary and idle motion, which can be
-recorded honestly: a bound must keep what is known, and what it rejects of the unknown is then
-measured, not fitted. Stand-in unknowns (gestures held out of a recogniser) would not calibrate
-it: the gestures left outside the evaluation's pair are long deliberate motions that the
-recogniser spots as whole, confident performances of a neighbouring gesture, which no
-duration or confidence separates from the vocabulary. The bench then measures the operating
-point on other users with the evaluation's unknown gestures.
+per-frame log-likelihoods of the segment) reaches ``threshold``, (b) it lasts at least
+``min_duration`` times its model's expected duration (`GestureRecognizer.min_frames`), and (c)
+its motion misfit (`cye.recognition.spotting`: along the model's Viterbi path, the largest over
+the arm's motion features `MOTION_FEATURES` of the mean squared standardised deviation) is at
+most ``max_misfit``. Why these three and not a garbage model of non-vocabulary motion or Lee &
+Kim's threshold model: (a) already rejects idle motion, which the filler model explains better
+than any gesture. An unknown gesture is a deliberate hand shape that neither the filler nor any
+gesture fits. The spotter explains it either as filler around a short burst of the nearest
+gesture (the approach towards that gesture's shape), often with a confidence near 1, which (b)
+rejects: a real performance passes through all of its model's left-right states, and the
+model's own expected duration (from its transitions and exit probability, no extra data) is the
+natural scale. Or as a whole performance of a gesture with the same hand shape but another
+motion (a turn, a grip with the wrist rolling, as a power grasp, which holds still), which only
+(c) sees: the confidence ranks the models against each other, the misfit asks whether the
+segment moves like the one that won. (c) looks at the tracker's rates only: the joint angles
+carry the user's calibration offsets and the joint velocities its gains, which MLLR adapts but a
+rejection bound must not punish. A Lee & Kim threshold model (an ergodic model of all gesture
+states) was tried on the same detections: its likelihood ratio separated unknown gestures less
+cleanly from correct ones of the held-out users, whose fit is looser, and a garbage model would
+have to be trained on made-up "unknown" motion, which the evaluation's unknown gestures must not
+be. The defaults come from a calibration rule that sees neither the evaluation's unknown
+gestures nor its test users (bench/recognizers.py, "(d) rejection", ``RULE``): on simulated
+users held out from training and test, ``min_duration`` is the largest multiple of 0.05 that
+keeps at least 99 % of the vocabulary's correct detections that pass the threshold,
+``max_misfit`` the smallest multiple of 0.25 that keeps 99 % of those that pass both, and
+``threshold`` is the one of a fixed grid with the best symbol accuracy among those with at most
+one false symbol per minute per hand on idle motion, for the bench's recogniser and the agent's
+default one together. The rule asks only for vocabulary and idle motion, which can be recorded
+honestly: a bound must keep what is known, and what it rejects of the unknown is then measured,
+not fitted. Stand-in unknowns (gestures held out of a recogniser) would not calibrate it: the
+gestures left outside the evaluation's pair are long deliberate motions that the recogniser
+spots as whole, confident performances of a neighbouring gesture. The bench then measures the
+operating point on other users with the evaluation's unknown gestures.
 
 Adaptation (§3.1): `GestureRecognizer.adapt` estimates a global MLLR transform of all Gaussian
 means (keyword and filler models together) from a few gestures of a new user, supervised (their
@@ -99,7 +105,7 @@ import numpy as np
 import torch
 
 from cye.recognition.classifier import HMMClassifier
-from cye.recognition.features import FeatureExtractor, check_frame
+from cye.recognition.features import MOTION_FEATURES, FeatureExtractor, check_frame
 from cye.recognition.glove.device import (
     FRAME_SIZE,
     GLOVE,
@@ -262,6 +268,10 @@ def stream_accuracy(reference: Sequence[Segment], symbols: Sequence[Symbol]) -> 
                                                                         tot.items()}}
 
 
+#: The default ``max_misfit``: the calibration rule's (module docstring, "Rejection").
+MAX_MISFIT = 6.5
+
+
 class GestureRecognizer:
     """Gesture HMMs + a filler model over glove features, with streaming spotting and MLLR.
 
@@ -286,6 +296,9 @@ class GestureRecognizer:
         min_duration: a spotted gesture lasting less than this fraction of its model's
             expected duration (`min_frames`) is rejected; the default is the calibration
             rule's (module docstring, "Rejection"); 0 turns the bound off.
+        max_misfit: a spotted gesture whose motion departs further than this from its model
+            (the spotter's motion misfit over `MOTION_FEATURES`) is rejected; the default is
+            the calibration rule's (module docstring, "Rejection"); None turns the check off.
         beam: pruning beam of the spotter (nats).
         commit_margin: the spotter's early commitment (`cye.recognition.spotting`, 5.): a
             gesture of ``commit_labels`` is reported as soon as every token within this many
@@ -317,8 +330,9 @@ class GestureRecognizer:
         n_iter: int = 10,
         filler_iter: int = 5,
         insertion_penalty: float = -20.0,
-        threshold: float = 0.99,
-        min_duration: float = 0.55,
+        threshold: float = 0.995,
+        min_duration: float = 0.45,
+        max_misfit: float | None = MAX_MISFIT,
         beam: float = 1000.0,
         commit_margin: float | None = 50.0,
         commit_labels: Sequence[str] = ("grasp",),
@@ -337,6 +351,7 @@ class GestureRecognizer:
         self.insertion_penalty = insertion_penalty
         self.threshold = threshold
         self.min_duration = min_duration
+        self.max_misfit = max_misfit
         self.beam = beam
         self.commit_margin = commit_margin
         self.commit_labels = tuple(commit_labels)
@@ -429,7 +444,8 @@ class GestureRecognizer:
         kw = {"insertion_penalty": self.insertion_penalty, "threshold": self.threshold,
               "beam": self.beam, "min_frames": self.min_frames(), "check_every": 3,
               "commit_margin": self.commit_margin,
-              "commit_labels": [c for c in self.commit_labels if c in m]}
+              "commit_labels": [c for c in self.commit_labels if c in m],
+              "max_misfit": self.max_misfit, "misfit_features": MOTION_FEATURES}
         kw.update(overrides)
         return WordSpotter({k: v for k, v in m.items() if k != FILLER}, {FILLER: m[FILLER]},
                            exit_prob=self.exit_prob_, **kw)
@@ -801,6 +817,7 @@ class GestureRecognizer:
             if header["filler"] != FILLER:
                 raise ValueError(f"filler label {header['filler']!r}, expected {FILLER!r}")
             config = dict(header["config"])
+            config.setdefault("max_misfit", None)  # saved before the check existed: as then
             unknown = sorted(set(config) - set(_CONFIG))
             if unknown:
                 raise ValueError(f"unknown config entries {unknown}")
@@ -885,7 +902,8 @@ _VERSION = 1
 _FILES = {"recognizer": "recognizer.safetensors", "gestures": "gestures.safetensors",
           "filler": "filler.safetensors"}
 _CONFIG = ("n_states", "n_mix", "max_jump", "covariance_type", "filler_states", "filler_mix",
-           "n_iter", "filler_iter", "insertion_penalty", "threshold", "min_duration", "beam",
+           "n_iter", "filler_iter", "insertion_penalty", "threshold", "min_duration",
+           "max_misfit", "beam",
            "commit_margin", "commit_labels", "hand_scale", "random_state")
 
 
@@ -904,8 +922,8 @@ def _check_config(config: dict[str, Any]) -> None:
             if isinstance(value, bool) or not isinstance(value, int) or value < _INT_CONFIG[key]:
                 raise ValueError(f"config.{key} must be an integer >= {_INT_CONFIG[key]}, got "
                                  f"{value!r}")
-        elif key in _FLOAT_CONFIG or key == "commit_margin":
-            if key == "commit_margin" and value is None:
+        elif key in _FLOAT_CONFIG or key in ("commit_margin", "max_misfit"):
+            if key in ("commit_margin", "max_misfit") and value is None:
                 continue
             lo, hi = _FLOAT_CONFIG.get(key, (1e-9, math.inf))
             if isinstance(value, bool) or not isinstance(value, int | float) or not (

@@ -30,7 +30,7 @@ def _count(name: str, value: object) -> int:
     return int(value)
 
 
-def simulated_recordings(seed: int = 0, *, n_users: int = 5, n_gestures: int = 21
+def simulated_recordings(seed: int = 0, *, n_users: int = 16, n_gestures: int = 56
                          ) -> list[Recording]:
     """One random recording of ``n_gestures`` gestures for each of ``n_users`` simulated users
     (user ids 0 .. n_users - 1), all drawn from ``numpy.random.default_rng(seed)``."""
@@ -50,7 +50,7 @@ def _trained(seed: int, n_users: int, n_gestures: int, n_iter: int) -> GestureRe
 
 
 def train_gesture_recognizer(
-    seed: int = 0, *, n_users: int = 5, n_gestures: int = 21, n_iter: int = 5
+    seed: int = 0, *, n_users: int = 16, n_gestures: int = 56, n_iter: int = 5
 ) -> GestureRecognizer:
     """A `GestureRecognizer` (default settings, ``n_iter`` Baum-Welch iterations) trained on
     `simulated_recordings` of ``(seed, n_users, n_gestures)``: a fresh copy of a per-process

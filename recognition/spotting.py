@@ -41,8 +41,13 @@ one-state filler). Frame by frame (Young, Russell & Thornton's token passing, 19
 Each detection carries a confidence: the segment is rescored by every model (forward algorithm
 on the stored emission scores), and the confidence is the softmax over models of their per-frame
 average log-likelihoods, taken at the detected label; detections below ``threshold`` are
-dropped. `align` counts substitutions, deletions and insertions against a reference (HTK's
-HResults), for the symbol accuracy ``1 - (S + D + I) / N``.
+dropped. The confidence only ranks the models against each other; whether the segment moves
+the way its model does is the *motion misfit*: along the detected model's Viterbi path
+through the segment, the mean over frames of each checked feature's squared standardised
+deviation from its state's mean (the state's mixture matched by one Gaussian), and the
+largest of these over the features. Detections above ``max_misfit`` are dropped too.
+`align` counts substitutions, deletions and insertions against a reference (HTK's HResults),
+for the symbol accuracy ``1 - (S + D + I) / N``.
 
 Bad input: a frame of the wrong shape raises ValueError and changes nothing; NaN/inf frames are
 missing frames (see 1.); scores never become NaN (if every token ever dies the decoder restarts
@@ -70,7 +75,8 @@ _HUGE = 1e100
 @dataclass(frozen=True)
 class Detection:
     """A spotted keyword: frames ``start``..``end`` (inclusive, counted from the stream's
-    start), their time stamps, the confidence in (0, 1] and the path's log score of the word."""
+    start), their time stamps, the confidence in (0, 1], the path's log score of the word and
+    its motion misfit (`WordSpotter`, ``max_misfit``; 0 when the spotter checks none)."""
 
     label: str
     start: int
@@ -79,6 +85,7 @@ class Detection:
     end_time: float
     confidence: float
     log_score: float
+    misfit: float = 0.0
 
 
 def exit_probability(model: HMM, sequences: Sequence[np.ndarray]) -> float:
@@ -211,6 +218,9 @@ class WordSpotter:
             every surviving token does.
         commit_labels: the keywords whose detection may be committed early (None: all);
             only used with ``commit_margin``.
+        max_misfit: keyword detections whose motion misfit (module docstring) exceeds this
+            are dropped; None (default): no check.
+        misfit_features: indices of the features the misfit checks (default: all).
     """
 
     def __init__(
@@ -230,6 +240,8 @@ class WordSpotter:
         history: int = 1200,
         commit_margin: float | None = None,
         commit_labels: Collection[str] | None = None,
+        max_misfit: float | None = None,
+        misfit_features: Sequence[int] | None = None,
     ) -> None:
         if not keywords:
             raise ValueError("need at least one keyword model")
@@ -267,6 +279,11 @@ class WordSpotter:
             unknown = sorted(set(commit_labels) - set(keywords))
             if unknown:
                 raise ValueError(f"commit_labels {unknown} are not keywords")
+        if max_misfit is not None and not (
+                isinstance(max_misfit, int | float) and not isinstance(max_misfit, bool)
+                and math.isfinite(max_misfit) and max_misfit > 0):
+            raise ValueError(f"max_misfit must be a finite number > 0 or None, got "
+                             f"{max_misfit!r}")
         self.labels = [*keywords, *fillers]
         self.keyword_labels = list(keywords)
         models = [*keywords.values(), *fillers.values()]
@@ -274,6 +291,13 @@ class WordSpotter:
         if any(m.n_features != D for m in models):
             raise ValueError("all models must have the same feature dimension")
         self.n_features = int(D)
+        dims = np.arange(D) if misfit_features is None else np.asarray(misfit_features)
+        if (dims.ndim != 1 or dims.size == 0 or dims.dtype.kind not in "iu"
+                or dims.min() < 0 or dims.max() >= D or len(set(dims.tolist())) != dims.size):
+            raise ValueError(f"misfit_features must be distinct feature indices in [0, {D}), "
+                             f"got {misfit_features!r}")
+        self.max_misfit = None if max_misfit is None else float(max_misfit)
+        self.misfit_features = dims.astype(np.int64)
         self.insertion_penalty = float(insertion_penalty)
         self.filler_penalty = float(filler_penalty)
         self.beam = float(beam)
@@ -301,6 +325,7 @@ class WordSpotter:
         model_of = np.empty(S, dtype=np.int64)
         exit_lp = np.full(S, _NEG)
         preds: list[list[tuple[int, float]]] = [[] for _ in range(S)]
+        log_inner: list[np.ndarray] = []  # per model, (K, K) log transitions inside it
         inner: list[list[tuple[int, float]]] = [[] for _ in range(S)]
         entry_lp = np.full(S, _NEG)  # log pi (no penalty), for rescoring
         for k, (m, off) in enumerate(zip(models, offsets, strict=True)):
@@ -322,6 +347,8 @@ class WordSpotter:
             if e >= 1.0:
                 keep = np.where(exits, 1e-300, 1.0)
             A = A * keep[:, None]
+            with np.errstate(divide="ignore"):
+                log_inner.append(np.log(A))
             exit_lp[off : off + K] = np.where(exits, math.log(e), _NEG)
             pen = self.insertion_penalty if k < self.n_keywords else self.filler_penalty
             for j in range(K):
@@ -350,6 +377,9 @@ class WordSpotter:
         self._inner_idx, self._inner_lp = table(inner)
         self._rows = np.arange(S)
         self._gauss = _Gaussians(models, offsets, S)
+        self._log_inner = log_inner
+        self._moments = [_state_moments(m, self.misfit_features)
+                         for m in models[: self.n_keywords]]
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -370,6 +400,7 @@ class WordSpotter:
         self._offset = 0.0  # sum of the per-frame normalisers
         self.t = 0  # frames seen
         self._logb = np.zeros((self.history, S))
+        self._obs = np.full((self.history, len(self.misfit_features)), np.nan)
         self._times = np.zeros(self.history)
         self.n_missing = 0
         self.n_restarts = 0
@@ -401,17 +432,21 @@ class WordSpotter:
                 obs = None
         if t is not None and not math.isfinite(float(t)):
             raise ValueError(f"time stamp must be finite, got {t}")
+        slot = self.t % self.history
         if obs is None:
             logb = np.zeros(self.S)
             self.n_missing += 1
+            self._obs[slot] = np.nan
         else:
             logb = self._gauss(obs)
             best = logb.max()
             if not math.isfinite(best):  # overflow on absurd input: treat as missing
                 logb = np.zeros(self.S)
                 self.n_missing += 1
+                self._obs[slot] = np.nan
             else:
                 np.maximum(logb, best - self.frame_floor, out=logb)
+                self._obs[slot] = obs[self.misfit_features]
         return self._step(logb, t)
 
     def _step(self, logb: np.ndarray, t: float | None) -> list[Detection]:
@@ -486,7 +521,7 @@ class WordSpotter:
         if early:
             k, a, b, score, prev = self._records[early]
             det = self._detection(k, a, b, score - self._records[prev][3])
-            if det.confidence >= self.threshold:
+            if self._accepts(det):
                 out.append(det)
             self._skip = (prev, k)
         if self.t % 60 == 0:
@@ -574,7 +609,7 @@ class WordSpotter:
                 continue
             if k < self.n_keywords and b - a + 1 >= self._min_len[k]:
                 det = self._detection(k, a, b, score - recs[prev][3])
-                if det.confidence >= self.threshold:
+                if self._accepts(det):
                     out.append(det)
         return out
 
@@ -593,7 +628,44 @@ class WordSpotter:
 
     def _detection(self, k: int, a: int, b: int, score: float) -> Detection:
         conf = self._confidence(k, a, b)
-        return Detection(self.labels[k], a, b, self._time(a), self._time(b), conf, score)
+        misfit = self._misfit(k, a, b) if self.max_misfit is not None else 0.0
+        return Detection(self.labels[k], a, b, self._time(a), self._time(b), conf, score,
+                         misfit)
+
+    def _accepts(self, det: Detection) -> bool:
+        return det.confidence >= self.threshold and (
+            self.max_misfit is None or det.misfit <= self.max_misfit)
+
+    def _misfit(self, k: int, a: int, b: int) -> float:
+        """Motion misfit (module docstring) of keyword k on frames a..b: Viterbi through the
+        model on the stored emission scores, then per checked feature the mean over the
+        segment's frames of ``(x - mu)^2 / var`` of the path's states; the largest."""
+        a = max(a, self.t - self.history)
+        n = b - a + 1
+        if n <= 0:
+            return 0.0
+        rows = np.arange(a, b + 1) % self.history
+        off, end = int(self.offsets[k]), int(self.offsets[k + 1])
+        logb = self._logb[rows, off:end]
+        A = self._log_inner[k]
+        delta = self.entry_lp[off:end] + logb[0]
+        back = np.zeros((n, end - off), dtype=np.int64)
+        for f in range(1, n):
+            cand = delta[:, None] + A
+            back[f] = cand.argmax(0)
+            delta = cand[back[f], np.arange(end - off)] + logb[f]
+        state = int(np.argmax(delta + self.exit_lp[off:end]))
+        path = np.empty(n, dtype=np.int64)
+        for f in range(n - 1, -1, -1):
+            path[f] = state
+            state = int(back[f, state])
+        X = self._obs[rows]
+        ok = np.isfinite(X).all(1)
+        if not ok.any():
+            return 0.0
+        mu, var = self._moments[k]
+        z2 = (X[ok] - mu[path[ok]]) ** 2 / var[path[ok]]
+        return float(z2.mean(0).max())
 
     def _confidence(self, k: int, a: int, b: int) -> float:
         """Softmax over models of per-frame log-likelihoods of frames a..b (forward algorithm
@@ -670,6 +742,18 @@ class WordSpotter:
 
 
 # ---------------------------------------------------------------------------- scoring
+
+
+def _state_moments(model: HMM, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per state the mean and variance (K, len(dims)) of its emission density on ``dims``
+    (a mixture matched by one Gaussian: its mean and total variance)."""
+    em = model.emission
+    w = em.weights.detach().cpu().double().numpy()[..., None]  # (K, M, 1)
+    mu = em.means.detach().cpu().double().numpy()[..., dims]  # (K, M, d)
+    var = em.diag_covars().detach().cpu().double().numpy()[..., dims]
+    mean = (w * mu).sum(1)
+    total = (w * (var + mu * mu)).sum(1) - mean * mean
+    return mean, np.maximum(total, 1e-12)
 def align(reference: Sequence[str], hypothesis: Sequence[str]) -> tuple[int, int, int, int]:
     """Minimum-edit alignment of two label sequences (HTK's HResults, unit costs): returns
     (hits, substitutions, deletions, insertions)."""

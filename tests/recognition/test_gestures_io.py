@@ -72,7 +72,7 @@ def test_round_trip_gives_identical_symbols(tmp_path, data, fitted):
     back = GestureRecognizer.load(tmp_path / "rec")
     for k in ("n_states", "n_mix", "max_jump", "covariance_type", "filler_states",
               "filler_mix", "n_iter", "filler_iter", "insertion_penalty", "threshold",
-              "min_duration", "beam", "hand_scale", "random_state"):
+              "min_duration", "max_misfit", "beam", "hand_scale", "random_state"):
         assert getattr(back, k) == getattr(fitted, k)
     assert back.classes_ == fitted.classes_
     assert back.exit_prob_ == fitted.exit_prob_
@@ -168,6 +168,15 @@ def test_a_recogniser_saved_before_duration_bounds_loads_with_the_default(tmp_pa
     assert back.min_frames(0.3) == fitted.min_frames()
 
 
+def test_a_recogniser_saved_before_the_misfit_bound_loads_without_it(tmp_path, fitted):
+    folder = tmp_path / "rec"
+    fitted.save(folder)
+    _rewrite(folder / "recognizer.safetensors", lambda h: h["config"].pop("max_misfit"))
+    back = GestureRecognizer.load(folder)
+    assert back.max_misfit is None  # it decodes as it did when it was saved
+    assert back.spotter().max_misfit is None
+
+
 @pytest.mark.parametrize("case, match", [
     ("truncated", "not a safetensors"),
     ("garbage", "not a safetensors"),
@@ -188,6 +197,7 @@ def test_a_recogniser_saved_before_duration_bounds_loads_with_the_default(tmp_pa
     ("transitions", r"models.2.log_transmat: probabilities sum to"),
     ("threshold", r"config.threshold must be a finite number in \[0, 1\]"),
     ("min_duration", r"config.min_duration must be a finite number in \[0, 1\]"),
+    ("max_misfit", r"config.max_misfit must be a finite number in \[1e-09, inf\]"),
     ("n_states", r"config.n_states must be an integer >= 1"),
     ("calibration", r"calibration.left: calibration gains"),
     ("pointing", r"pointing.right must be finite"),
@@ -243,6 +253,8 @@ def test_corrupt_files_raise_value_error_naming_the_file(tmp_path, fitted, adapt
         _rewrite(main, lambda h: h["config"].update(threshold=2.0))
     elif case == "min_duration":
         _rewrite(main, lambda h: h["config"].update(min_duration=-0.5))
+    elif case == "max_misfit":
+        _rewrite(main, lambda h: h["config"].update(max_misfit=0.0))
     elif case == "n_states":
         _rewrite(main, lambda h: h["config"].update(n_states="8"))
     elif case == "calibration":

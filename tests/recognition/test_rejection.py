@@ -1,6 +1,8 @@
 """Rejection of the gesture recogniser (cye.recognition.gestures, "Rejection"): the confidence
-threshold and the duration bound relative to each gesture model's expected duration."""
+threshold, the duration bound relative to each gesture model's expected duration, and the
+motion misfit bound."""
 
+import copy
 import math
 from dataclasses import replace
 
@@ -92,3 +94,38 @@ def test_the_default_duration_bound_keeps_the_vocabularys_confident_performances
     assert len(lengths) >= 0.8 * len(stream.gestures())
     kept = [n >= bounds[c] for c, n in lengths]
     assert sum(kept) >= len(kept) - 1  # the bound drops at most one performance
+
+
+@pytest.fixture(scope="module")
+def agent_open_set():
+    """The agent's default recogniser (`simulated_recordings`, 16 users) trained without the
+    unknown gestures."""
+    from cye.recognition.simulated import simulated_recordings
+
+    train = [replace(r, segments=[s for s in r.segments if s.name not in UNKNOWN])
+             for r in simulated_recordings(0)]
+    return GestureRecognizer(n_iter=5).fit(train)
+
+
+def test_turns_taken_for_power_grasps_are_rejected_by_the_misfit_bound(agent_open_set):
+    """A recogniser without the turn explains many users' turns (a grip, the wrist rolling) as
+    a power grasp (a grip held still), at full confidence and length: only the motion tells."""
+    rec = agent_open_set
+    unbounded = copy.deepcopy(rec)
+    unbounded.max_misfit = None
+    rng = np.random.default_rng(99)
+    false = {"bounded": 0, "unbounded": 0}
+    kept = {"bounded": 0, "unbounded": 0}
+    for i in range(8):
+        user = sample_user(rng, 100 + i)
+        turns = generate_recording(user, [GestureEvent("turn", h) for h in
+                                          ("left", "right") * 3], np.random.default_rng(i))
+        known = generate_recording(user, [GestureEvent(g, h) for g in rec.classes_
+                                          for h in ("left", "right")],
+                                   np.random.default_rng(50 + i))
+        for name, r in (("bounded", rec), ("unbounded", unbounded)):
+            false[name] += len(_symbols(r, turns))
+            kept[name] += len(_symbols(r, known))
+    assert false["unbounded"] >= 8  # 48 turns: the threshold and duration bound pass many
+    assert false["bounded"] <= 2
+    assert kept["bounded"] >= kept["unbounded"] - 2  # of 80 vocabulary gestures

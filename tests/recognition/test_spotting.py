@@ -221,6 +221,36 @@ def test_a_keyword_shorter_than_its_duration_bound_is_rejected_and_others_kept()
     assert spotter(min_frames=max(lengths.values()) + 10).decode(X) == []
 
 
+def test_a_keyword_that_moves_unlike_its_model_is_rejected_by_the_misfit_bound():
+    rng = np.random.default_rng(11)
+    X, truth = make_stream(rng, list("abc"), frames_per_state=6)
+    _, a0, a1 = truth[0]
+    # 'a' performed with a feature its model holds still swinging about (a shape alike, a
+    # motion not): it still wins the network, by confidence too
+    swung = X.copy()
+    swung[a0 : a1 + 1, 3] += 2.0 * np.sin(np.linspace(0.0, 6.0 * np.pi, a1 - a0 + 1))
+    assert [d.label for d in spotter().decode(swung)] == list("abc")
+    measured = spotter(max_misfit=1e9, misfit_features=[3]).decode(swung)
+    assert [d.label for d in measured] == list("abc")
+    misfit = {d.label: d.misfit for d in measured}
+    assert misfit["a"] > 4.0 > max(misfit["b"], misfit["c"])
+    bounded = spotter(max_misfit=4.0, misfit_features=[3])
+    assert [d.label for d in bounded.decode(swung)] == list("bc")
+    assert [d.label for d in bounded.decode(X)] == list("abc")  # the clean performance stays
+    # without a bound the misfit is not measured
+    assert {d.misfit for d in spotter().decode(X)} == {0.0}
+
+
+def test_misfit_bounds_are_validated():
+    kws = {k: _hmm(v) for k, v in KEYWORDS.items()}
+    for bad in (0.0, -1.0, float("nan"), float("inf"), True, "4"):
+        with pytest.raises(ValueError, match="max_misfit"):
+            WordSpotter(kws, {"filler": _filler()}, max_misfit=bad)
+    for bad in ([], [D], [-1], [1, 1], [0.5], [[0, 1]]):
+        with pytest.raises(ValueError, match="misfit_features"):
+            WordSpotter(kws, {"filler": _filler()}, max_misfit=4.0, misfit_features=bad)
+
+
 def test_duration_bounds_are_validated():
     kws = {k: _hmm(v) for k, v in KEYWORDS.items()}
     for bad, match in (({"zz": 3}, "not keywords"), ({"filler": 3}, "not keywords"),
