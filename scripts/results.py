@@ -221,22 +221,23 @@ def run_bench(
     return section(bench, lines), code == 0, status
 
 
-def recorded_section(bench: Bench, path: Path, output: Path, args: str, cwd: Path) -> str:
-    """A bench's section from the saved output of an earlier run of it (`--recorded`)."""
-    command = command_line(path, args.split(), cwd)
-    date = time.strftime("%Y-%m-%d %H:%M %Z", time.localtime(output.stat().st_mtime))
-    stdout = without_local_paths(output.read_text(errors="replace"), cwd)
-    mode = "quick" if "--quick" in args.split() else "full"
-    return section(
-        bench,
-        [
+def recorded_section(bench: Bench, path: Path, runs: list[tuple[Path, str]], cwd: Path) -> str:
+    """A bench's section from the saved outputs of earlier runs of it (`--recorded`, once per
+    run: e.g. one run per part of a bench too long to run whole), in the order given."""
+    lines: list[str] = []
+    for output, args in runs:
+        command = command_line(path, args.split(), cwd)
+        date = time.strftime("%Y-%m-%d %H:%M %Z", time.localtime(output.stat().st_mtime))
+        stdout = without_local_paths(output.read_text(errors="replace"), cwd)
+        mode = "quick" if "--quick" in args.split() else "full"
+        lines += [
             f"`{command}` · {mode} run · recorded (its output, saved when it ran; wall time as "
             "the bench prints it)  ",
             f"date: {date}",
             "",
             output_markdown(stdout),
-        ],
-    )
+        ]
+    return section(bench, lines)
 
 
 def previous_sections(page: Path) -> dict[str, str]:
@@ -298,7 +299,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="list the benches and exit")
     ap.add_argument("--recorded", nargs=3, action="append", default=[],
                     metavar=("NAME", "FILE", "ARGS"),
-                    help="use FILE, the saved output of `python bench/NAME.py ARGS`, for NAME")
+                    help="use FILE, the saved output of `python bench/NAME.py ARGS`, for NAME "
+                    "(given again for NAME: its section shows each run, in order)")
     args = ap.parse_args(argv)
 
     benches = discover(args.bench_dir)
@@ -307,12 +309,13 @@ def main(argv: list[str] | None = None) -> int:
         for path, b in benches:
             print(f"{b.name:14s} {path}")
         return 0
-    recorded = {name: (Path(file), bench_args) for name, file, bench_args in args.recorded}
-    for name, (file, _) in recorded.items():
+    recorded: dict[str, list[tuple[Path, str]]] = {}
+    for name, file, bench_args in args.recorded:
         if name not in names:
             ap.error(f"--recorded: no bench named {name!r}; there are: {', '.join(names)}")
-        if not file.is_file():
-            ap.error(f"--recorded {name}: no file {str(file)!r}")
+        if not Path(file).is_file():
+            ap.error(f"--recorded {name}: no file {file!r}")
+        recorded.setdefault(name, []).append((Path(file), bench_args))
     for wanted in (args.only or []) + args.skip:
         if wanted not in names:
             ap.error(f"no bench named {wanted!r}; there are: {', '.join(names)}")
@@ -323,8 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     for path, bench in benches:
         run = (args.only is None or bench.name in args.only) and bench.name not in args.skip
         if bench.name in recorded:
-            file, bench_args = recorded[bench.name]
-            text = recorded_section(bench, path.resolve(), file, bench_args, cwd)
+            text = recorded_section(bench, path.resolve(), recorded[bench.name], cwd)
             status = "recorded run"
         elif run:
             text, good, status = run_bench(path.resolve(), bench, args.quick, args.timeout, cwd)

@@ -107,6 +107,21 @@ def test_recorded_takes_a_section_from_an_earlier_runs_saved_output(results, ben
     assert "| recorded run of " in page.read_text() and "| speed | 7 |" in page.read_text()
 
 
+def test_recorded_twice_for_one_bench_shows_both_runs_in_order(results, bench_dir, tmp_path):
+    page = tmp_path / "RESULTS.md"
+    first, second = tmp_path / "first.txt", tmp_path / "second.txt"
+    first.write_text("sampling: ratio 1.02\n")
+    second.write_text("learning: ratio 0.98\n")
+    argv = ["--bench-dir", str(bench_dir), "--out", str(page), "--only", "fake-table"]
+    assert results.main([*argv, "--recorded", "fake-table", str(first), "--part a",
+                         "--recorded", "fake-table", str(second), "--part b"]) == 0
+    text = page.read_text()
+    a = text.index("`python bench/fake_table.py --part a` · full run · recorded")
+    b = text.index("`python bench/fake_table.py --part b` · full run · recorded")
+    assert a < text.index("sampling: ratio 1.02") < b < text.index("learning: ratio 0.98")
+    assert text.count("<!-- bench:fake-table start -->") == 1
+
+
 def test_recorded_refuses_an_unknown_bench_or_a_missing_file(results, bench_dir, tmp_path):
     argv = ["--bench-dir", str(bench_dir), "--out", str(tmp_path / "R.md")]
     with pytest.raises(SystemExit):
