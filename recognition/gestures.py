@@ -269,7 +269,7 @@ def stream_accuracy(reference: Sequence[Segment], symbols: Sequence[Symbol]) -> 
 
 
 #: The default ``max_misfit``: the calibration rule's (module docstring, "Rejection").
-MAX_MISFIT = 6.5
+MAX_MISFIT = 5.75
 
 
 class GestureRecognizer:
