@@ -3,7 +3,7 @@ recognizers").
 
     python bench/recognizers.py            # full run (~10-15 min on 2 cores)
     python bench/recognizers.py --quick    # a smaller run (~2-3 min)
-    python bench/recognizers.py --rejection-only   # only (d), ~8 min
+    python bench/recognizers.py --rejection-only   # only (d), ~3 min
     python bench/recognizers.py --recordings DIR... [--held-out K] --skip-real --skip-speed
                                            # (a) on recorded sessions (docs/RECORDINGS.md:
                                            #  cye record, the console, a lab's own data)
@@ -45,7 +45,7 @@ Tasks:
     precision_grasp), which nothing else sees; for this bench's recogniser and the agent's
     default one (`cye.recognition.simulated.train_gesture_recognizer`). Goals: <= 1 false
     symbol per minute per hand, >= 97 % symbol accuracy. ``--rejection-only`` runs (d) alone
-    on (a)'s default-users recogniser (~8 min).
+    on (a)'s default-users recogniser (~3 min).
 
 Writes ``<out>/recognizers.md`` (tables) and ``<out>/recognizers.png`` (plot).
 """
