@@ -46,19 +46,22 @@ def test_bad_arguments_are_refused_before_training(kwargs):
         train_gesture_recognizer(**kwargs)
 
 
+STALE = "the shipped default recogniser is stale: run python scripts/train_default_gestures.py"
+
+
 def test_the_shipped_default_recogniser_is_what_training_afresh_gives():
     """The defaults load `DEFAULT_MODEL` instead of training; it must still be their training
     (rerun scripts/train_default_gestures.py after changing what it depends on)."""
     shipped = train_gesture_recognizer()
     fresh = fit_default_model()
-    assert shipped.classes_ == fresh.classes_
-    assert shipped.exit_prob_ == pytest.approx(fresh.exit_prob_, rel=1e-6)
+    assert shipped.classes_ == fresh.classes_, STALE
+    assert shipped.exit_prob_ == pytest.approx(fresh.exit_prob_, rel=1e-6), STALE
     for name in ("threshold", "min_duration", "max_misfit", "n_states", "n_mix", "n_iter"):
-        assert getattr(shipped, name) == getattr(fresh, name)
+        assert getattr(shipped, name) == getattr(fresh, name), STALE
     for (la, ma), (lb, mb) in zip(shipped.models.items(), fresh.models.items(), strict=True):
         assert la == lb
         for a, b in ((ma.emission.means, mb.emission.means),
                      (ma.emission.covars, mb.emission.covars),
                      (ma.transmat, mb.transmat)):
-            torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+            torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=STALE)
     assert DEFAULT_TRAINING == (0, 48, 56, 5) and DEFAULT_MODEL.is_dir()
