@@ -62,7 +62,9 @@ from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
+from cye.recognition.hmm.inference import viterbi
 from cye.recognition.hmm.model import HMM
 
 __all__ = ["Detection", "WordSpotter", "align", "exit_probability", "expected_frames",
@@ -93,8 +95,6 @@ def exit_probability(model: HMM, sequences: Sequence[np.ndarray]) -> float:
     the mean number of frames the Viterbi alignments of ``sequences`` spend there (a trained
     model without an exit state keeps its last state forever; HTK's models carry this
     probability on the transition to their non-emitting exit state)."""
-    import torch
-
     from cye.recognition.hmm.runtime import num_threads
 
     K = model.n_states
@@ -646,19 +646,11 @@ class WordSpotter:
             return 0.0
         rows = np.arange(a, b + 1) % self.history
         off, end = int(self.offsets[k]), int(self.offsets[k + 1])
-        logb = self._logb[rows, off:end]
-        A = self._log_inner[k]
-        delta = self.entry_lp[off:end] + logb[0]
-        back = np.zeros((n, end - off), dtype=np.int64)
-        for f in range(1, n):
-            cand = delta[:, None] + A
-            back[f] = cand.argmax(0)
-            delta = cand[back[f], np.arange(end - off)] + logb[f]
-        state = int(np.argmax(delta + self.exit_lp[off:end]))
-        path = np.empty(n, dtype=np.int64)
-        for f in range(n - 1, -1, -1):
-            path[f] = state
-            state = int(back[f, state])
+        logb = self._logb[rows, off:end].copy()
+        logb[-1] += self.exit_lp[off:end]  # the word ends here: it leaves the model
+        paths, _ = viterbi(torch.from_numpy(logb)[None], torch.from_numpy(self.entry_lp[off:end]),
+                           torch.from_numpy(self._log_inner[k]), torch.tensor([n]))
+        path = paths[0].numpy()
         X = self._obs[rows]
         ok = np.isfinite(X).all(1)
         if not ok.any():
