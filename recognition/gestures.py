@@ -910,6 +910,7 @@ _CONFIG = ("n_states", "n_mix", "max_jump", "covariance_type", "filler_states", 
 _FLOAT_CONFIG = {"insertion_penalty": (-math.inf, 0.0), "threshold": (0.0, 1.0),
                  "min_duration": (0.0, 1.0),
                  "beam": (1e-9, math.inf), "hand_scale": (1e-9, math.inf)}
+_OPTIONAL_FLOAT_CONFIG = ("commit_margin", "max_misfit")  # None (off) or a number > 0
 _INT_CONFIG = {"n_states": 1, "n_mix": 1, "max_jump": 1, "filler_states": 1, "filler_mix": 1,
                "n_iter": 0, "filler_iter": 0}
 
@@ -922,8 +923,8 @@ def _check_config(config: dict[str, Any]) -> None:
             if isinstance(value, bool) or not isinstance(value, int) or value < _INT_CONFIG[key]:
                 raise ValueError(f"config.{key} must be an integer >= {_INT_CONFIG[key]}, got "
                                  f"{value!r}")
-        elif key in _FLOAT_CONFIG or key in ("commit_margin", "max_misfit"):
-            if key in ("commit_margin", "max_misfit") and value is None:
+        elif key in _FLOAT_CONFIG or key in _OPTIONAL_FLOAT_CONFIG:
+            if key in _OPTIONAL_FLOAT_CONFIG and value is None:
                 continue
             lo, hi = _FLOAT_CONFIG.get(key, (1e-9, math.inf))
             if isinstance(value, bool) or not isinstance(value, int | float) or not (

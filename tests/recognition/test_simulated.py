@@ -1,5 +1,7 @@
 """One recipe for a gesture recogniser trained on simulated users (cye.recognition.simulated)."""
 
+import inspect
+
 import numpy as np
 import pytest
 import torch
@@ -65,3 +67,14 @@ def test_the_shipped_default_recogniser_is_what_training_afresh_gives():
                      (ma.transmat, mb.transmat)):
             torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=STALE)
     assert DEFAULT_TRAINING == (0, 48, 56, 5) and DEFAULT_MODEL.is_dir()
+
+
+def test_the_defaults_are_the_shipped_training():
+    """Defaults that drift from `DEFAULT_TRAINING` would train afresh instead of loading."""
+    seed, n_users, n_gestures, n_iter = DEFAULT_TRAINING
+    train = inspect.signature(train_gesture_recognizer).parameters
+    assert [train[k].default for k in ("seed", "n_users", "n_gestures", "n_iter")] == [
+        seed, n_users, n_gestures, n_iter]
+    recordings = inspect.signature(simulated_recordings).parameters
+    assert [recordings[k].default for k in ("seed", "n_users", "n_gestures")] == [
+        seed, n_users, n_gestures]
