@@ -20,7 +20,10 @@ A pass is a short sequence of steps: get to its entry (a planned Goto, or a shor
 turn in place to its heading, sweep it. Every turn in place is checked against the map with the
 wagon's predicted swing (`SweptBelief.swing_clear`) and ends with the robot at rest: setting off
 while still turning drags the wagon sideways and the wheels slip (bench/coverage.py measures
-it). Where the robot stands too close to something to turn, it first arcs clear of it.
+it). Where the robot stands too close to something to turn, it first arcs clear of it; where
+no spot along its heading lets the wagon swing round either (pinned between a wall and a bump
+mark, the wagon jackknifed), it plans a multi-point turn: partial turns with short drives
+ahead or back between them (`_multi_point_turn`).
 
 A bump always makes the robot back off a little first. Driving ahead into something new, it
 puts it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map
@@ -121,6 +124,13 @@ LEAD_CLEARANCE = 0.45
 #: Where a turn in place has no room, the robot tries these spots along its heading (m; < 0:
 #: behind), the nearest first.
 REPOSITION_STEPS = (0.2, -0.15, 0.4, -0.3, 0.6)
+#: Pinned (no spot along the heading lets the wagon swing round either): a multi-point turn of
+#: up to `PIVOT_DEPTH` (partial turn, short move) pairs, turns from `PIVOTS` (deg) and moves
+#: from `PIVOT_MOVES` (m; < 0: back), the wagon's swing checked `PIVOT_MARGIN` m off the map
+#: (whose cells already overstate what they hold by up to one).
+PIVOTS = (20, -20, 40, -40, 60, -60, 90, -90)
+PIVOT_MOVES = (0.2, -0.15, 0.4, -0.3)
+PIVOT_DEPTH, PIVOT_MARGIN = 2, 0.0
 #: Bump marks within this distance (m) of a robot they cut off from the room are forgotten.
 WALLED_IN = 1.0
 #: Fruitless replans send the robot home only once its pose uncertainty is this share of the
@@ -517,7 +527,7 @@ class AreaCoverageController(Controller):
             return
         if kind == "turn":
             self.phase = "rest"  # come to rest first: the wagon must not be coasting
-            self._turn_sign = 0.0
+            self._turn_sign = step[3] if len(step) > 3 else 0.0  # a planned pivot's way round
             self._turn_rate = self.limits.turn_rate
             self._until = s.t + SETTLE_TIME
             return
@@ -633,16 +643,20 @@ class AreaCoverageController(Controller):
         return self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) > 0
 
     def _room_behind(self, s: Sense, distance: float) -> bool:
-        """Whether the robot can reverse `distance` m: its centre keeps the chassis' half-width
-        from everything on the map (or the clearance it has now, if less), and the wagon
-        behind it (trailing the way the robot believes) keeps clear of what it would be
-        pushed into."""
-        c, si = math.cos(s.theta), math.sin(s.theta)
-        if not self._clear_along(s, -distance, min(ROBOT_HALF_WIDTH, self._clearance_at(s.x, s.y))):
-            return False
+        """Whether the robot can reverse `distance` m from where it stands (`_room_behind_at`)."""
         phi = s.theta if self.belief.phi is None else self.belief.phi
-        hx = s.x - (distance + self.belief.hitch) * c
-        hy = s.y - (distance + self.belief.hitch) * si
+        return self._room_behind_at(s.x, s.y, s.theta, phi, distance)
+
+    def _room_behind_at(self, x: float, y: float, theta: float, phi: float, d: float) -> bool:
+        """Whether the robot at (x, y, theta), its wagon trailing at `phi`, can reverse `d` m:
+        its centre keeps the chassis' half-width from everything on the map (or the clearance
+        it has there, if less), and the wagon behind it keeps clear of what it would be pushed
+        into."""
+        c, si = math.cos(theta), math.sin(theta)
+        if not self._clear_from(x, y, theta, -d, min(ROBOT_HALF_WIDTH, self._clearance_at(x, y))):
+            return False
+        hx = x - (d + self.belief.hitch) * c
+        hy = y - (d + self.belief.hitch) * si
         for k in np.arange(0.0, WAGON_REACH + 1e-9, 0.05):
             p = (hx - k * math.cos(phi), hy - k * math.sin(phi))
             if self._clearance_at(*p) < WAGON_CLEARANCE:
@@ -652,17 +666,19 @@ class AreaCoverageController(Controller):
     def _room_ahead(self, s: Sense, distance: float) -> np.ndarray | None:
         """The point `distance` m straight ahead when the chassis keeps its half-width from
         everything on the map on the way there; else None."""
-        if not self._clear_along(s, distance, ROBOT_HALF_WIDTH):
+        if not self._clear_from(s.x, s.y, s.theta, distance, ROBOT_HALF_WIDTH):
             return None
         return np.array([s.x + distance * math.cos(s.theta), s.y + distance * math.sin(s.theta)])
 
-    def _clear_along(self, s: Sense, distance: float, clearance: float) -> bool:
+    def _clear_from(
+        self, x: float, y: float, theta: float, distance: float, clearance: float
+    ) -> bool:
         """Whether the robot's centre keeps `clearance` from everything on the map all the way
-        `distance` m along its heading (< 0: backwards), sampled every 5 cm."""
-        c, si = math.cos(s.theta), math.sin(s.theta)
+        `distance` m from (x, y) along `theta` (< 0: backwards), sampled every 5 cm."""
+        c, si = math.cos(theta), math.sin(theta)
         sign = math.copysign(1.0, distance)
         for d in np.arange(0.05, abs(distance) + 1e-9, 0.05):
-            if self._clearance_at(s.x + sign * d * c, s.y + sign * d * si) < clearance:
+            if self._clearance_at(x + sign * d * c, y + sign * d * si) < clearance:
                 return False
         return True
 
@@ -732,6 +748,57 @@ class AreaCoverageController(Controller):
                 return [("reverse", -d / BACKOFF_SPEED)]
         escape = self._escape_path(s)
         return [("path", escape, 0.25)] if escape is not None else None
+
+    def _multi_point_turn(self, s: Sense, heading: float) -> list[tuple[Any, ...]] | None:
+        """Steps out of a spot where the robot is pinned: up to `PIVOT_DEPTH` partial turns in
+        place, each followed by a short drive ahead or back, after which the wagon has room to
+        swing round to `heading` (breadth first: the fewest moves, the smallest turns first).
+        The swing is checked `PIVOT_MARGIN` off the map; None when no such sequence exists."""
+        def swing(x: float, y: float, theta: float, phi: float, turn: float) -> bool:
+            return self.belief.swing_clear(
+                x, y, theta, turn, self._occupied, margin=PIVOT_MARGIN, phi=phi
+            )
+
+        def final(x: float, y: float, theta: float, phi: float) -> float | None:
+            err = heading_error(theta, heading)
+            for turn in (err, err - math.copysign(2.0 * math.pi, err)):
+                if swing(x, y, theta, phi, turn):
+                    return math.copysign(1.0, turn)
+            return None
+
+        phi0 = s.theta if self.belief.phi is None else self.belief.phi
+        frontier: list[tuple[tuple[float, float, float, float], list[tuple[Any, ...]]]]
+        frontier = [((s.x, s.y, s.theta, phi0), [])]
+        for _ in range(PIVOT_DEPTH):
+            deeper = []
+            for (x, y, theta, phi), steps in frontier:
+                for deg in PIVOTS:
+                    turn = math.radians(deg)
+                    if not swing(x, y, theta, phi, turn):
+                        continue
+                    th = theta + turn
+                    ph = self.belief.phi_after_turn(theta, turn, phi)
+                    pivot = ("turn", th, "again", math.copysign(1.0, turn))
+                    for d in PIVOT_MOVES:
+                        if d > 0:
+                            if not self._clear_from(x, y, th, d, ROBOT_HALF_WIDTH):
+                                continue
+                        elif not self._room_behind_at(x, y, th, ph, -d):
+                            continue
+                        to = (x + d * math.cos(th), y + d * math.sin(th))
+                        move = (
+                            ("line", (x, y), to, HOP_SPEED)
+                            if d > 0
+                            else ("reverse", -d / BACKOFF_SPEED)
+                        )
+                        after = th if d > 0 else ph  # driving ahead lines the wagon up behind
+                        plan = [*steps, pivot, move]
+                        sign = final(to[0], to[1], th, after)
+                        if sign is not None:
+                            return [*plan, ("turn", heading, "again", sign)]
+                        deeper.append(((to[0], to[1], th, after), plan))
+            frontier = deeper
+        return None
 
     # ------------------------------------------------------------------ re-homing
     def _can_home(self, t: float) -> bool:
@@ -939,6 +1006,12 @@ class AreaCoverageController(Controller):
                     break
             else:
                 moves = self._reposition(s, self.step[1]) if len(self.step) < 3 else None
+                if moves is None and len(self.step) < 3:
+                    pivots = self._multi_point_turn(s, self.step[1])
+                    if pivots is not None:
+                        self.steps[:0] = pivots
+                        self._next_step(s)
+                        return 0.0, 0.0
                 if moves is not None:
                     # drive a little along the heading to where the wagon has room, try again
                     self.steps[:0] = moves + [(self.step[0], self.step[1], "again")]

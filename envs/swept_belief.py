@@ -16,7 +16,7 @@ as swept. The coverage planner trims its passes to what is not swept yet.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -74,6 +74,26 @@ class SweptBelief:
         ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
         self.swept[rows[ok], cols[ok]] = True
 
+    def _turning(self, theta: float, phi: float, turn: float) -> Iterator[tuple[float, float]]:
+        """(robot heading, wagon heading) every 0.05 rad of a turn in place by `turn` (rad,
+        signed): the trailer model with v = 0."""
+        n = max(1, int(math.ceil(abs(turn) / 0.05)))
+        step = turn / n
+        for _ in range(n):
+            d = math.atan2(math.sin(theta - phi), math.cos(theta - phi))
+            phi += -self.hitch * step * math.cos(d) / self.trailer_length
+            theta += step
+            phi = self._limited(theta, phi)
+            yield theta, phi
+
+    def phi_after_turn(self, theta: float, turn: float, phi: float | None = None) -> float:
+        """The wagon's heading the trailer model predicts after turning in place by `turn`
+        from heading `theta` (wagon at `phi`, default: where the model has it now)."""
+        wagon = (theta if self.phi is None else self.phi) if phi is None else phi
+        for _, after in self._turning(theta, wagon, turn):
+            wagon = after
+        return wagon
+
     def swing_clear(
         self,
         x: float,
@@ -82,23 +102,19 @@ class SweptBelief:
         turn: float,
         occupied: Callable[[np.ndarray], np.ndarray],
         margin: float = 0.06,
+        phi: float | None = None,
     ) -> bool:
         """Whether turning in place by `turn` (rad, signed) at (x, y) keeps the wagon, as the
-        trailer model predicts it, off the cells `occupied` reports for (N, 2) points."""
-        phi = theta if self.phi is None else self.phi
+        trailer model predicts it (from `phi`, default: where the model has it now), `margin`
+        m off the cells `occupied` reports for (N, 2) points."""
+        wagon = (theta if self.phi is None else self.phi) if phi is None else phi
         along = np.array([-0.08, -0.265, -0.45 - margin])  # the canister, from the pin back
         side = np.array([-0.195 - margin, 0.0, 0.195 + margin])
         a, b = np.meshgrid(along, side)
         a, b = a.ravel(), b.ravel()
-        n = max(1, int(math.ceil(abs(turn) / 0.05)))
-        step = turn / n
-        for _ in range(n):
-            d = math.atan2(math.sin(theta - phi), math.cos(theta - phi))
-            phi += -self.hitch * step * math.cos(d) / self.trailer_length
-            theta += step
-            phi = self._limited(theta, phi)
-            hx, hy = x - self.hitch * math.cos(theta), y - self.hitch * math.sin(theta)
-            c, s_ = math.cos(phi), math.sin(phi)
+        for heading, wagon_heading in self._turning(theta, wagon, turn):
+            hx, hy = x - self.hitch * math.cos(heading), y - self.hitch * math.sin(heading)
+            c, s_ = math.cos(wagon_heading), math.sin(wagon_heading)
             pts = np.stack([hx + a * c - b * s_, hy + a * s_ + b * c], axis=1)
             if occupied(pts).any():
                 return False

@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from cye.envs.area_coverage import BACKOFF_SPEED
 from cye.envs.rollout import run_primitive
 from cye.types import AreaCoverage, PrimitiveStatus, Vacuum
 
@@ -221,6 +222,52 @@ def test_with_the_wagon_against_a_wall_behind_the_robot_backs_out_ahead(empty_ro
     assert ctrl._room_behind(open_floor, 0.4)
     ctrl._run(open_floor, [("back_out",), ("replan",)])
     assert ctrl.phase == "reverse"
+
+
+def test_a_robot_pinned_between_a_wall_and_a_bump_mark_gets_out_by_a_multi_point_turn(
+    empty_room,
+):
+    # empty room, 3 obstacles, seed 1: backed against the east wall, the wagon jackknifed, a
+    # box's mark ahead; no spot along its heading lets the wagon swing round, so it used to give
+    # the pass up (and, pass after pass, the run at 23 % of the floor)
+    from cye.envs.area_coverage import PIVOT_MARGIN
+    from cye.envs.drive import heading_error
+
+    ctrl, sense = _controller(empty_room, at=(5.79, 1.37))
+    empty_room.nav.add_bump(5.405, 1.381)
+    pinned = replace_pose(sense, 5.79, 1.3707, 3.0814)
+    ctrl.belief.phi = 0.78
+    heading = -1.81
+    err = heading_error(pinned.theta, heading)
+    for turn in (err, err - math.copysign(2 * math.pi, err)):
+        assert not ctrl.belief.swing_clear(pinned.x, pinned.y, pinned.theta, turn, ctrl._occupied)
+    assert ctrl._reposition(pinned, heading) is None
+
+    ctrl._run(pinned, [("turn", heading)])
+    ctrl.phase = "turn"
+    assert ctrl._turn(pinned) == (0.0, 0.0)
+    assert not ctrl.skipped  # nothing given up
+    plan = [ctrl.step, *ctrl.steps]
+    assert plan[0][0] == "turn" and len(plan[0]) == 4  # a partial turn, its way round fixed
+    assert plan[-1][:2] == ("turn", heading) and plan[-1][3] in (-1.0, 1.0)
+    # replayed on the trailer model, every turn of the plan keeps the wagon off the map
+    x, y, theta, phi = pinned.x, pinned.y, pinned.theta, ctrl.belief.phi
+    for step in plan:
+        if step[0] == "turn":
+            turn = heading_error(theta, step[1])
+            if math.copysign(1.0, turn) != step[3]:
+                turn -= math.copysign(2 * math.pi, turn)
+            assert ctrl.belief.swing_clear(
+                x, y, theta, turn, ctrl._occupied, margin=PIVOT_MARGIN, phi=phi
+            )
+            phi = ctrl.belief.phi_after_turn(theta, turn, phi)
+            theta = step[1]
+        elif step[0] == "reverse":
+            x -= step[1] * BACKOFF_SPEED * math.cos(theta)
+            y -= step[1] * BACKOFF_SPEED * math.sin(theta)
+        else:
+            (x, y), phi = step[2], theta
+    assert theta == pytest.approx(heading)
 
 
 def test_a_robot_its_own_bump_marks_wall_in_forgets_them_instead_of_every_pass(empty_room):

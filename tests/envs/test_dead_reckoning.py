@@ -118,3 +118,15 @@ def test_the_wagon_swing_is_predicted_against_a_wall_behind():
     assert not belief.swing_clear(0.75, 1.0, 0.0, math.pi, occupied)
     belief.phi = 0.0
     assert belief.swing_clear(1.6, 1.0, 0.0, math.pi, occupied)
+
+
+def test_turning_in_place_swings_the_wagon_out_to_the_hitch_pins_stop():
+    belief = SweptBelief(OccupancyGrid(np.zeros((40, 40), dtype=bool), 0.05))
+    assert belief.phi_after_turn(0.0, 0.0, phi=0.3) == pytest.approx(0.3)
+    # the pin behind the axle swings the other way: the wagon turns against the robot
+    quarter = belief.phi_after_turn(0.0, math.pi / 2, phi=0.0)
+    assert quarter < 0.0
+    belief.phi = 0.0
+    assert belief.phi_after_turn(0.0, math.pi / 2) == pytest.approx(quarter)  # the model's own
+    # until the pin stops it
+    assert 3.0 - belief.phi_after_turn(0.0, 3.0, phi=0.0) == pytest.approx(belief.hitch_range)
