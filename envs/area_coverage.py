@@ -35,7 +35,7 @@ a row without the swept floor growing leave the rest of a round to the next ones
 round they begin the rounds again from the dock (the way there gets the robot out of where it
 is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
 `RESTART_SHARE` of the reachable floor is left, and else end the run (a last round driven to
-its end with that much left begins them again too, from where the robot is);
+its end with that much left begins them again too);
 `max_total_replans` (150) in all end it; halfway through a run of fruitless ones the robot goes
 home and starts afresh from there (if its pose has drifted half-way to the
 re-homing bound: otherwise the trip re-zeroes nothing). A pass driven to its end that swept
@@ -61,6 +61,14 @@ A way home that keeps bumping straight ahead means the map is not where the robo
 the way) is out of reach for the moment: it carries on as it can and tries the dock again
 `HOME_HOLD` s later.
 
+**Wall fixes** (given the room's `walls`; the env's `wall_fixes`): the Cye's checkpoints. Once
+the heading's uncertainty is `TOUCH_SHARE` of its re-homing bound, a lane that ends facing a
+room wall squarely is followed by a crawl into it: pushing on after the bump squares the
+chassis up against the wall, which fixes the heading and the coordinate across the wall
+(`WallFix`, applied by the env). A trip to the dock with an uncertain position first fixes both
+coordinates against the two walls nearest the dock, so that it arrives where the dock's guides
+catch it.
+
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
 (`covered`); bad input (no area, no free floor, nothing reachable) fails at once with a
@@ -81,6 +89,7 @@ from cye.envs.controllers import (
     LaneFollower,
     PolylineFollower,
     Sense,
+    WallFix,
 )
 from cye.envs.coverage_cells import (
     Cell,
@@ -132,8 +141,23 @@ REPOSITION_STEPS = (0.2, -0.15, 0.4, -0.3, 0.6)
 PIVOTS = (20, -20, 40, -40, 60, -60, 90, -90)
 PIVOT_MOVES = (0.2, -0.15, 0.4, -0.3)
 PIVOT_DEPTH, PIVOT_MARGIN = 2, 0.0
-#: Bump marks within this distance (m) of a robot they cut off from the room are forgotten.
-WALLED_IN = 1.0
+#: Wall fixes (the Cye's checkpoints: it crawled into a wall and squared up against it): once the
+#: pose uncertainty is `TOUCH_SHARE` of the re-homing bound, a lane that ends facing one of the
+#: room's walls (heading within `TOUCH_ALIGN` rad of its normal) at most `TOUCH_REACH` m ahead
+#: of the chassis, with nothing on the map between, is followed by a crawl into the wall at
+#: `CRAWL_SPEED` m/s and `SQUARE_TIME` s of pushing on after the bump, which brings both front
+#: corners to the wall; the heading and the coordinate across the wall are then known within
+#: `WALL_FIX_SIGMA` (m, rad). A bump sooner than the wall can be (`TOUCH_SLACK` m and 3 sigma)
+#: is something else; none by as much past it, and the fix is given up.
+TOUCH_SHARE, TOUCH_ALIGN, TOUCH_REACH = 0.8, math.radians(15.0), 0.8
+CRAWL_SPEED, SQUARE_TIME, TOUCH_SLACK = 0.1, 1.0, 0.1
+WALL_FIX_SIGMA = (0.01, math.radians(0.5))
+#: A trip to the dock with the pose more uncertain than this (m) first fixes it against the wall
+#: nearest the dock, from this far (m) off it (`_home_fix`).
+HOME_FIX_SIGMA, HOME_FIX_STANDOFF = 0.05, 0.55
+#: Bump marks within this distance (m) of a robot they cut off from the room (or pin where it
+#: stands, once per spot of PINNED_SPOT m) are forgotten.
+WALLED_IN, PINNED_SPOT = 1.0, 0.5
 #: Fruitless replans send the robot home only once its pose uncertainty is this share of the
 #: re-homing bound (`_stuck`).
 STUCK_SHARE = 0.5
@@ -206,6 +230,7 @@ class AreaCoverageController(Controller):
         max_restarts: int = 2,
         success_fraction: float = 0.9,
         belief: SweptBelief | None = None,
+        walls: tuple[float, float, float, float] | None = None,
     ) -> None:
         super().__init__()
         self.nav = nav
@@ -244,6 +269,13 @@ class AreaCoverageController(Controller):
         self.rehomes = 0
         self.wall_contacts = 0
         self.rezero_requested = False
+        #: the room's walls (x0, y0, x1, y1) it may square up against, and a fix for the env
+        self.walls = walls
+        self.wall_fix: WallFix | None = None
+        self.wall_fixes = 0
+        self._touch_from: tuple[float, float] = (0.0, 0.0)
+        self._touch_since: float | None = None
+        self._unpinned_at: list[tuple[float, float]] = []
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
         self.current: Any = None
@@ -455,8 +487,9 @@ class AreaCoverageController(Controller):
                 if self._can_restart(s.t):  # floor is left that a fresh start may get to
                     self.restarts += 1
                     self.skipped.append((round(s.t, 1), "rounds begun again (floor left)"))
-                    self.round = -1
-                    continue
+                    self._restart = True  # from the dock, as a stalled round's (_replan)
+                    self._replan(s)
+                    return
                 self._finish()
                 return
             self.plan = order_passes(self._passes(ROUNDS[self.round]), (s.x, s.y))
@@ -481,7 +514,8 @@ class AreaCoverageController(Controller):
             self._go_home(s)
             return
         lane = self.lanes[0]
-        self._run(s, [("entry", lane[0], _heading(*lane)), ("sweep",)])
+        self._run(s, [*self._wall_touch(s), ("entry", lane[0], _heading(*lane)), ("sweep",)])
+
 
     # ------------------------------------------------------------------ steps
     def _run(self, s: Sense, steps: list[tuple[Any, ...]]) -> None:
@@ -540,6 +574,14 @@ class AreaCoverageController(Controller):
         if kind == "line":
             self.phase = "drive"
             self.follower = LaneFollower(np.array([step[1], step[2]]), self.limits, speed=step[3])
+            return
+        if kind == "fix":  # a wall fix from where the robot now stands, if it can
+            self.steps[:0] = self._wall_touch(s, always=True)
+            self._next_step(s)
+            return
+        if kind == "touch":
+            self.phase = "touch"
+            self._touch_from, self._touch_since = (s.x, s.y), None
             return
         if kind == "path":
             self.phase = "drive"
@@ -634,6 +676,19 @@ class AreaCoverageController(Controller):
         out = ~inside
         out[inside] = grid.occupied[rows[inside], cols[inside]]
         return out
+
+    def _forget_pinning_marks(self, s: Sense) -> bool:
+        """Pinned with no multi-point turn out: the bump marks within `WALLED_IN` m are
+        evidence, not walls (a wagon's knock while turning reads as a bump ahead), and the
+        robot stands where it does: they are forgotten, once per spot (`PINNED_SPOT` m).
+        True if any were."""
+        if any(math.hypot(s.x - x, s.y - y) < PINNED_SPOT for x, y in self._unpinned_at):
+            return False
+        self._unpinned_at.append((s.x, s.y))
+        if self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) == 0:
+            return False
+        self.skipped.append((round(s.t, 1), "pinned by its own bump marks"))
+        return True
 
     def _walled_in(self, s: Sense) -> bool:
         """A pass could not be planned to: when the dock cannot be either, the robot is cut off
@@ -806,6 +861,59 @@ class AreaCoverageController(Controller):
             frontier = deeper
         return None
 
+    # ------------------------------------------------------------------ wall fixes
+    def _wall_touch(self, s: Sense, always: bool = False) -> list[tuple[Any, ...]]:
+        """Steps of a wall fix from here (module doc), or none: the heading is still good enough
+        (unless `always`), or no room wall stands squarely ahead with nothing on the map before
+        it."""
+        if self.walls is None or (
+            not always and s.heading_sigma <= TOUCH_SHARE * self.rehome_heading
+        ):
+            return []
+        quarter = round(s.theta / (0.5 * math.pi))
+        heading = math.remainder(quarter * 0.5 * math.pi, 2.0 * math.pi)
+        if abs(heading_error(s.theta, heading)) > TOUCH_ALIGN:
+            return []
+        c, si = round(math.cos(heading)), round(math.sin(heading))
+        x0, y0, x1, y1 = self.walls
+        axis, sign = (0, c) if c else (1, si)
+        face = (x1 if c > 0 else x0) if c else (y1 if si > 0 else y0)
+        here = s.x if axis == 0 else s.y
+        reach = sign * (face - here) - CHASSIS_FRONT  # crawl until the front meets the wall
+        if not 0.0 < reach <= TOUCH_REACH:
+            return []
+        along = np.arange(0.0, reach - 0.025, 0.05) + CHASSIS_FRONT
+        side = np.array([-ROBOT_HALF_WIDTH, 0.0, ROBOT_HALF_WIDTH])
+        a, b = (m.ravel() for m in np.meshgrid(along, side))
+        pts = np.stack([s.x + a * c - b * si, s.y + a * si + b * c], axis=1)
+        if len(pts) and self._occupied(pts).any():
+            return []
+        return [("turn", heading), ("touch", heading, axis, face - sign * CHASSIS_FRONT, reach)]
+
+    def _touch(self, s: Sense) -> tuple[float, float]:
+        """Crawl into the wall ahead and push on until squared up against it, then ask the env
+        for the fix and reverse to where the crawl began."""
+        _, heading, axis, value, reach = self.step
+        crawled = math.hypot(s.x - self._touch_from[0], s.y - self._touch_from[1])
+        slack = TOUCH_SLACK + 3.0 * s.position_sigma
+        if self._touch_since is None:
+            if s.bumped and crawled >= reach - slack:
+                self._touch_since = s.t
+            elif s.bumped or crawled > reach + slack:
+                # sooner than the wall can be (something the map lacks, or the pose far off),
+                # or no wall where the map has it: no fix, and no mark either
+                self.steps.insert(0, ("reverse", crawled / BACKOFF_SPEED))
+                self._next_step(s)
+                return 0.0, 0.0
+            return CRAWL_SPEED, 0.0
+        if s.t - self._touch_since < SQUARE_TIME:
+            return CRAWL_SPEED, 0.0
+        self.wall_fix = WallFix(axis, value, heading, *WALL_FIX_SIGMA)
+        self.wall_fixes += 1
+        self.steps.insert(0, ("reverse", crawled / BACKOFF_SPEED))
+        self._next_step(s)
+        return 0.0, 0.0
+
     # ------------------------------------------------------------------ re-homing
     def _can_home(self, t: float) -> bool:
         """Whether a trip to the dock is possible now: there is one, re-homings are left, and
@@ -839,10 +947,30 @@ class AreaCoverageController(Controller):
             dx += along * math.cos(dth) - left * math.sin(dth)
             dy += along * math.sin(dth) + left * math.cos(dth)
         steps: list[tuple[Any, ...]] = [("goto", (dx, dy), dth), ("docked",)]
+        if not self._dock_try and s.position_sigma > HOME_FIX_SIGMA:
+            steps[:0] = self._home_fix()
         if self._clearance_at(s.x, s.y) < TURN_CLEARANCE:
             escape = self._escape_path(s)
             steps[:0] = [("path", escape, 0.25)] if escape is not None else [("back_out",)]
         self._run(s, steps)
+
+    def _home_fix(self) -> list[tuple[Any, ...]]:
+        """On the way to the dock: wall fixes against the nearest wall across each axis, each
+        from `HOME_FIX_STANDOFF` m off it in line with the dock (the Cye's corner checkpoint),
+        so that the robot arrives where the dock's guides catch it; none without known walls."""
+        if self.walls is None or self.dock is None:
+            return []
+        dx, dy, _ = self.dock
+        x0, y0, x1, y1 = self.walls
+        ux, gap_x = min(((-1.0, dx - x0), (1.0, x1 - dx)), key=lambda w: w[1])
+        uy, gap_y = min(((-1.0, dy - y0), (1.0, y1 - dy)), key=lambda w: w[1])
+        fixes = [((ux, 0.0), gap_x), ((0.0, uy), gap_y)]
+        steps: list[tuple[Any, ...]] = []
+        for (ux, uy), gap in sorted(fixes, key=lambda f: f[1]):
+            back = gap - HOME_FIX_STANDOFF
+            spot = (dx + ux * back, dy + uy * back)
+            steps += [("goto", spot, math.atan2(uy, ux)), ("fix",)]
+        return steps
 
     def dock_missed(self, s: Sense) -> None:
         """Called by the env when the robot stands where it believes the dock is and the dock
@@ -978,6 +1106,8 @@ class AreaCoverageController(Controller):
             return 0.0, 0.0
         if self.phase == "turn":
             return self._turn(s)
+        if self.phase == "touch":
+            return self._touch(s)
         if self.phase == "settle":
             if abs(s.omega) < REST_OMEGA and abs(s.v) < REST_V and s.t >= self._until:
                 self._next_step(s)
@@ -1018,6 +1148,8 @@ class AreaCoverageController(Controller):
                         self.steps[:0] = pivots
                         self._next_step(s)
                         return 0.0, 0.0
+                    if self._forget_pinning_marks(s):
+                        return 0.0, 0.0  # and look again, on the map without them
                 if moves is not None:
                     # drive a little along the heading to where the wagon has room, try again
                     self.steps[:0] = moves + [(self.step[0], self.step[1], "again")]

@@ -35,6 +35,20 @@ class Sense:
 
 
 @dataclass(frozen=True)
+class WallFix:
+    """A controller's measurement of its pose against one of the room's walls (squared up
+    against it): the coordinate `axis` (0: x, 1: y) is `value` and the heading `heading`, with
+    std devs `position_sigma` (m) and `heading_sigma` (rad). The env applies it to the odometry
+    and the pose uncertainty (`CyeEnv`), as it applies a dock's fix."""
+
+    axis: int
+    value: float
+    heading: float
+    position_sigma: float
+    heading_sigma: float
+
+
+@dataclass(frozen=True)
 class DriveLimits:
     """Speeds the controllers use (the Cye's top speed is 0.91 m/s)."""
 

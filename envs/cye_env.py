@@ -33,6 +33,7 @@ from cye.envs.controllers import (
     Sense,
     StopController,
     TimedVelocityController,
+    WallFix,
 )
 from cye.envs.coverage_grid import CoverageGrid
 from cye.envs.drive import DiffDrive, heading_error, max_turn_rate
@@ -86,7 +87,7 @@ class CyeEnv(gym.Env):
     Info: every value has a fixed shape or type, so vector envs stack it: ``true_pose`` (3,),
     ``pose_sigma`` (2,), floats ``sim_time``, ``cleaned_area``, ``coverage``, ``free_area``,
     ``reachable_fraction``, ``coverage_of_reachable``, ints ``rehomes``, ``missed_docks``,
-    ``collisions``, ``bumps``, bool ``collision``; ``planned_path`` is a
+    ``wall_fixes``, ``collisions``, ``bumps``, bool ``collision``; ``planned_path`` is a
     (`MAX_PATH_WAYPOINTS`, 2) array whose first ``planned_path_length`` rows are the waypoints
     being followed (the rest repeat the last one, or are 0 when there is no path; the whole
     path is the `planned_path` property);
@@ -141,6 +142,10 @@ class CyeEnv(gym.Env):
         dock_capture, dock_capture_heading: how near (m, rad) the robot must truly stand to
             the dock's pose for the dock to take it and fix its pose; a robot that only
             believes it is there has missed the dock, and its odometry stays as it is.
+        wall_fixes: AreaCoverage also fixes its pose against the room's walls, the Cye's
+            checkpoints: it crawls into a wall squarely ahead at a lane's end, and into the two
+            walls nearest the dock on the way there (`cye.envs.area_coverage`). Off by default:
+            bench/coverage.py measures it beside the default.
         max_unknown_obstacles: slots for obstacles that are not on the robot's map.
         trajectory_length: how many poses of the true and odometry trajectories to keep.
     """
@@ -176,6 +181,7 @@ class CyeEnv(gym.Env):
         rehome_heading: float = math.radians(2.5),
         dock_capture: float = 0.15,
         dock_capture_heading: float = math.radians(15.0),
+        wall_fixes: bool = False,
         max_unknown_obstacles: int = 4,
         trajectory_length: int = 20000,
     ) -> None:
@@ -205,6 +211,7 @@ class CyeEnv(gym.Env):
         self.encoder_ticks = encoder_ticks
         self.slip_per_metre = slip_per_metre
         self.self_calibrate = self_calibrate
+        self.wall_fixes_enabled = wall_fixes
         self.rehome_sigma = rehome_sigma
         self.rehome_heading = rehome_heading
         self.dock_capture = (dock_capture, dock_capture_heading)
@@ -381,6 +388,7 @@ class CyeEnv(gym.Env):
         self._reset_uncertainty()
         self.rehomes = 0
         self.missed_docks = 0  # trips that ended where the dock was believed, not where it is
+        self.wall_fixes = 0  # checkpoints: the pose fixed against a wall
         self._update_free_floor()
         self.vacuum_on = False
         self.time = 0.0
@@ -464,6 +472,7 @@ class CyeEnv(gym.Env):
                 rehome_sigma=self.rehome_sigma,
                 rehome_heading=self.rehome_heading,
                 belief=self._resumed_belief(p),
+                walls=(0.0, 0.0, *self.world.room.size) if self.wall_fixes_enabled else None,
             )
         else:
             assert isinstance(p, Move | Turn)
@@ -499,6 +508,22 @@ class CyeEnv(gym.Env):
         self.odometry.reset(x, y, th, sd[s["left_encoder"]], sd[s["right_encoder"]])
         self._reset_uncertainty()
         events.append({"kind": "odometry", "status": "rezeroed at the dock"})
+
+    def _fix_at_wall(self, fix: WallFix, events: list[dict[str, Any]]) -> None:
+        """A checkpoint: the controller measured one coordinate and its heading against a wall
+        (the Cye's own way of fixing its pose away from the base); the odometry takes them and
+        the pose uncertainty shrinks accordingly (`PoseUncertainty.fix`)."""
+        self._propagate_uncertainty()
+        o = self.odometry
+        sd, s = self.data.sensordata, self._sensor
+        x, y = (fix.value, o.y) if fix.axis == 0 else (o.x, fix.value)
+        o.reset(x, y, fix.heading, sd[s["left_encoder"]], sd[s["right_encoder"]])
+        self.pose_uncertainty.fix(fix.axis, fix.position_sigma, fix.heading_sigma)
+        self._travel_theta = o.theta
+        u = self.pose_uncertainty
+        self._sigma = (u.position_sigma, u.heading_sigma)
+        self.wall_fixes += 1
+        events.append({"kind": "odometry", "status": "fixed at a wall"})
 
     def _calibrate_at_dock(self, th: float) -> None:
         """Estimate the calibration residuals from the heading drift the dock reveals and take
@@ -587,6 +612,10 @@ class CyeEnv(gym.Env):
                     ctrl.rezeroed(self._sense(False))  # type: ignore[union-attr]
                 else:
                     ctrl.dock_missed(self._sense(False))  # type: ignore[union-attr]
+            fix = getattr(ctrl, "wall_fix", None)
+            if fix is not None:  # the coverage run has squared up against a wall: a checkpoint
+                ctrl.wall_fix = None  # type: ignore[union-attr]
+                self._fix_at_wall(fix, events)
             left, right = self.drive.wheel_speeds(v, omega, self.dt_control, brake)
             d.ctrl[0] = left
             d.ctrl[1] = right
@@ -701,6 +730,7 @@ class CyeEnv(gym.Env):
             "pose_sigma": np.array(self._sigma),
             "rehomes": self.rehomes,
             "missed_docks": self.missed_docks,
+            "wall_fixes": self.wall_fixes,
             "collision": self._collided_step,
             "collisions": self.collisions,
             "bumps": self.bumps,

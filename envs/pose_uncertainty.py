@@ -18,7 +18,8 @@ integrates wheel travel d_l, d_r into (x, y, theta); its error has two parts:
 ``cov = J P J^T + Q``, with P the covariance of the calibration residuals: the spec,
 diag(sigma_e^2), until the robot has calibrated itself at the dock
 (`cye.envs.odometry_calibration`), which sets `calibration`. `reset` (a dock fix) zeroes J and
-Q.
+Q; `fix` (a wall fix: one coordinate and the heading measured) leaves the other coordinate's
+variance in Q (the systematic part's effect from there on is propagated afresh in J).
 """
 
 from __future__ import annotations
@@ -74,6 +75,22 @@ class PoseUncertainty:
         N[1, 1] += self.slip_per_radian**2 * abs(dth)
         self.Q = A @ self.Q @ A.T + B @ N @ B.T
         self.travelled += abs(ds)
+
+    def fix(self, axis: int, position: float, heading: float) -> None:
+        """A wall fix measured coordinate `axis` (0: x, 1: y) and the heading, with std devs
+        `position` (m) and `heading` (rad): those two now err by that much, independently; the
+        other coordinate keeps its variance (not shrunk through its modelled correlation with
+        the heading: what drifts it is not all in the model)."""
+        if axis not in (0, 1) or position <= 0 or heading <= 0:
+            raise ValueError(
+                f"a fix needs axis 0 or 1 and positive std devs, got {axis}, {position}, {heading}"
+            )
+        other = 1 - axis
+        after = np.zeros((3, 3))
+        after[other, other] = self.covariance[other, other]
+        after[axis, axis], after[2, 2] = position**2, heading**2
+        self.Q = after
+        self.J = np.zeros((3, 3))
 
     def bump(self) -> None:
         """A contact: the wheels may have slipped while the robot pushed."""

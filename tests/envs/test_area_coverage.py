@@ -270,6 +270,19 @@ def test_a_robot_pinned_between_a_wall_and_a_bump_mark_gets_out_by_a_multi_point
     assert theta == pytest.approx(heading)
 
 
+def test_a_robot_pinned_with_no_way_out_forgets_the_marks_round_it_once_per_spot(empty_room):
+    from cye.envs.area_coverage import PINNED_SPOT
+
+    ctrl, sense = _controller(empty_room, at=(5.7, 4.6))
+    empty_room.nav.add_bump(5.4, 4.45)  # a wagon's knock read as something ahead
+    assert ctrl._forget_pinning_marks(sense)
+    assert empty_room.nav.bumps == []
+    assert ctrl.skipped[-1][1] == "pinned by its own bump marks"
+    empty_room.nav.add_bump(5.4, 4.45)  # felt again from the same spot: it is there
+    assert not ctrl._forget_pinning_marks(replace_pose(sense, 5.7 - 0.5 * PINNED_SPOT, 4.6, 0))
+    assert len(empty_room.nav.bumps) == 1
+
+
 def test_a_robot_its_own_bump_marks_wall_in_forgets_them_instead_of_every_pass(empty_room):
     ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
     for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False):
@@ -351,13 +364,15 @@ def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_
     assert ctrl.restarts == 0 and ctrl.status is PrimitiveStatus.FAILED
 
 
-def test_rounds_finished_with_floor_left_begin_again_from_where_the_robot_is(empty_room):
+def test_rounds_finished_with_floor_left_begin_again_from_the_dock(empty_room):
     ctrl, sense = _controller(empty_room)
     ctrl.round, ctrl.plan = 3, []  # the last round done; most of the room still to sweep
     ctrl._advance(sense)
     assert ctrl.status is PrimitiveStatus.RUNNING and ctrl.restarts == 1
     assert ctrl.skipped[-1][1] == "rounds begun again (floor left)"
-    assert ctrl.round == 0 and ctrl.lanes and not ctrl._homing  # the lanes again, from here
+    assert ctrl._homing  # out of wherever the rounds ended, by the dock
+    ctrl.rezeroed(sense)
+    assert ctrl.round == 0 and ctrl.lanes  # the lanes again, for what is left
     ctrl.restarts = ctrl.max_restarts  # bounded like the stalled round's restarts
     ctrl.round, ctrl.plan = 3, []
     ctrl._advance(sense)

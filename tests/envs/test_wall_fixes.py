@@ -1,0 +1,110 @@
+"""Wall fixes, the Cye's checkpoints: pushing into a wall squares the robot up against it, which
+fixes its heading and the coordinate across the wall; a bump sooner than the wall fixes nothing
+and marks nothing; a trip to the dock with an uncertain position touches the two walls by the
+dock first. Off by default."""
+
+import math
+from dataclasses import replace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from cye.envs.pose_uncertainty import PoseUncertainty
+from cye.types import AreaCoverage, Continue
+
+
+def _uncertain():
+    u = PoseUncertainty(0.394, radius_error=0.002, base_error=0.004)
+    for _ in range(500):
+        u.update(0.01, 0.0101, 0.3)  # a long gentle curve
+    return u
+
+
+def test_a_fix_sets_the_measured_coordinate_and_heading_and_keeps_the_other():
+    u = _uncertain()
+    before = u.covariance
+    u.fix(0, 0.01, math.radians(0.5))
+    after = u.covariance
+    assert after[0, 0] == pytest.approx(0.01**2)
+    assert after[2, 2] == pytest.approx(math.radians(0.5) ** 2)
+    assert after[1, 1] == pytest.approx(before[1, 1])  # y was not measured
+    assert after[0, 1] == after[0, 2] == after[1, 2] == 0.0
+    for bad in ((2, 0.01, 0.01), (0, 0.0, 0.01), (1, 0.01, -1.0)):
+        with pytest.raises(ValueError, match="axis 0 or 1 and positive std devs"):
+            u.fix(*bad)
+        assert np.array_equal(u.covariance, after)  # a refused fix changes nothing
+
+
+def _facing_the_east_wall(obstacles=()):
+    env = gym.make("cye/Interactive-v0", room="empty_room", wall_fixes=True).unwrapped
+    env.reset(seed=0, options={"start": (5.3, 2.5, 0.05), "obstacles": list(obstacles)})
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    env.odometry.theta = 0.0  # it believes it faces the wall squarely: 2.9 deg off
+    ctrl = env._controller
+    s = replace(env._sense(False), heading_sigma=1.0)
+    return env, ctrl, s
+
+
+def _until_fixed_or(env, seconds):
+    for _ in range(int(seconds / env.decision_period)):
+        env.step(Continue())
+        if env.wall_fixes:
+            break
+
+
+def test_pushing_into_a_wall_squares_the_robot_up_and_fixes_its_heading_and_x():
+    env, ctrl, s = _facing_the_east_wall()
+    assert ctrl._wall_touch(replace(s, heading_sigma=0.0)) == []  # the heading is still good
+    steps = ctrl._wall_touch(s)
+    assert [k[0] for k in steps] == ["turn", "touch"]
+    ctrl._run(s, steps)
+    _until_fixed_or(env, 15.0)
+    assert env.wall_fixes == 1 and ctrl.wall_fixes == 1
+    true, odo = env.true_pose, env.odometry
+    assert abs(true.theta) < math.radians(0.3)  # squared up against the wall
+    assert abs(math.remainder(odo.theta - true.theta, 2 * math.pi)) < math.radians(0.5)
+    assert odo.x == pytest.approx(true.x, abs=0.02)
+    assert env.pose_uncertainty.heading_sigma == pytest.approx(math.radians(0.5), rel=1e-3)
+    env.close()
+
+
+def test_a_bump_sooner_than_the_wall_fixes_nothing_and_marks_nothing():
+    box = {"x": 5.6, "y": 2.5, "half_x": 0.05, "half_y": 0.3}  # between it and the wall
+    env, ctrl, s = _facing_the_east_wall([box])
+    ctrl._run(s, ctrl._wall_touch(s))  # its map lacks the box: a touch is planned
+    _until_fixed_or(env, 10.0)
+    assert env.wall_fixes == 0 and env.nav.bumps == []
+    assert env.bumps > 0  # it did bump
+    env.close()
+
+
+def test_something_on_the_map_before_the_wall_rules_a_fix_out():
+    env, ctrl, s = _facing_the_east_wall()
+    env.nav.add_bump(5.65, 2.5)
+    assert ctrl._wall_touch(s) == []
+    env.close()
+
+
+def test_a_trip_home_with_an_uncertain_position_touches_the_two_walls_by_the_dock_first():
+    env, ctrl, s = _facing_the_east_wall()
+    dx, dy, _ = env.world.room.dock  # (0.9, 0.75) in a 6 x 5 m room: south wall, then west
+    fixes = ctrl._home_fix()
+    assert [k[0] for k in fixes] == ["goto", "fix", "goto", "fix"]
+    assert fixes[0][1] == pytest.approx((dx, 0.55)) and fixes[0][2] == pytest.approx(-math.pi / 2)
+    assert fixes[2][1] == pytest.approx((0.55, dy)) and fixes[2][2] == pytest.approx(math.pi)
+    ctrl._go_home(replace(s, position_sigma=0.2))
+    assert ("fix",) in ctrl.steps and ctrl.steps[-1] == ("docked",)
+    ctrl._homing = False
+    ctrl._go_home(replace(s, position_sigma=0.01))  # sure enough of itself: straight there
+    assert ("fix",) not in ctrl.steps and ctrl.steps[-1] == ("docked",)
+    env.close()
+
+
+def test_wall_fixes_are_off_by_default(empty_room):
+    empty_room.reset(seed=0)
+    empty_room.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = empty_room._controller
+    s = replace(empty_room._sense(False), heading_sigma=1.0, position_sigma=1.0)
+    assert ctrl.walls is None and ctrl._wall_touch(s, always=True) == []
+    assert ctrl._home_fix() == []
