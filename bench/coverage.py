@@ -20,7 +20,10 @@
    stood where it believed the dock was, off by more than the dock takes). Writes
    docs/results/coverage_vs_time.png and a map per case
    (docs/results/coverage_map_<room>_<n>obs.png).
-4. **Self-calibration at the dock** (`cye.envs.odometry_calibration`): the obstacle-free runs
+4. **Wall fixes** (the env's `wall_fixes`: squaring up against the room's walls, the Cye's
+   checkpoints): the same runs again with them on; coverage, re-homings and missed docks side
+   by side.
+5. **Self-calibration at the dock** (`cye.envs.odometry_calibration`): the obstacle-free runs
    again with it off; re-homings per 100 m and coverage side by side.
 
 Goals (issue 12): >= 90 % of the free floor within 1.5 T* on every run; heading error <= 2 deg
@@ -275,6 +278,7 @@ class CoverageRun:
     times: list[float]
     curve: list[float]
     at_limit: float
+    at_limit_of_reachable: float
     final: float
     end_time: float
     status: str
@@ -284,6 +288,7 @@ class CoverageRun:
     travelled: float
     bumps: int
     wall: float
+    wall_fixes: int = 0
 
     @property
     def t90(self) -> float | None:
@@ -301,9 +306,14 @@ def coverage_run(
     out_dir: Path | None,
     map_name: str | None,
     self_calibrate: bool = True,
+    wall_fixes: bool = False,
 ) -> CoverageRun:
     env = gym.make(
-        "cye/Vacuum-v0", room=room, max_episode_steps=None, self_calibrate=self_calibrate
+        "cye/Vacuum-v0",
+        room=room,
+        max_episode_steps=None,
+        self_calibrate=self_calibrate,
+        wall_fixes=wall_fixes,
     ).unwrapped
     obs, info = env.reset(seed=seed, options={"random_obstacles": obstacles})
     t_star = ideal_time(info["free_area"])
@@ -313,18 +323,18 @@ def coverage_run(
     w, h = env.world.room.size
     obs, _, _, _, info = env.step(AreaCoverage(x0=0.0, y0=0.0, x1=w, y1=h))
     times, curve = [0.0], [0.0]
-    at_limit = None
+    at_limit = at_reach = None
     while obs["status"] == 1 and env.time < horizon * t_star:
         obs, _, _, _, info = env.step(Continue())
         if env.time - times[-1] >= 5.0 - 1e-9:
             times.append(env.time)
             curve.append(info["coverage"])
         if at_limit is None and env.time >= limit:
-            at_limit = info["coverage"]
+            at_limit, at_reach = info["coverage"], info["coverage_of_reachable"]
     times.append(env.time)
     curve.append(info["coverage"])
-    if at_limit is None:
-        at_limit = info["coverage"]  # it ended before 1.5 T*
+    if at_limit is None:  # it ended before 1.5 T*
+        at_limit, at_reach = info["coverage"], info["coverage_of_reachable"]
     traj = np.array(env.true_trajectory)
     travelled = float(np.hypot(*np.diff(traj[:, :2], axis=0).T).sum())
     if out_dir is not None and map_name is not None:
@@ -340,6 +350,7 @@ def coverage_run(
         times,
         curve,
         at_limit,
+        at_reach,
         info["coverage"],
         env.time,
         prim["status"],
@@ -349,6 +360,7 @@ def coverage_run(
         travelled,
         env.bumps,
         time.perf_counter() - start,
+        info["wall_fixes"],
     )
     env.close()
     return result
@@ -399,17 +411,18 @@ def coverage_table(
                 runs.append(coverage_run(room, n, seed, horizon, out_dir, name))
     out.append(
         "| room | obstacles | seed | free m² | reachable | T* (s) | at 1.5 T* | "
-        "time to 90 % | final (time) | status | re-homings | missed docks | travelled (m) | "
-        "per 100 m | bumps | wall (s) |"
+        "of the reachable | time to 90 % | final (time) | status | re-homings | missed docks | "
+        "travelled (m) | per 100 m | bumps | wall (s) |"
     )
-    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         t90 = f"{r.t90:.0f} s ({r.t90 / r.t_star:.2f} T*)" if r.t90 is not None else "—"
         status = r.status if r.outcome is None else f"{r.status} ({r.outcome})"
         per100 = 100.0 * r.rehomes / max(r.travelled, 1e-9)
         out.append(
             f"| {r.room} | {r.obstacles} | {r.seed} | {r.free_area:.2f} | "
-            f"{100 * r.reachable:.1f} % | {r.t_star:.0f} | **{100 * r.at_limit:.1f} %** | {t90} | "
+            f"{100 * r.reachable:.1f} % | {r.t_star:.0f} | **{100 * r.at_limit:.1f} %** | "
+            f"{100 * r.at_limit_of_reachable:.1f} % | {t90} | "
             f"{100 * r.final:.1f} % ({r.end_time:.0f} s) | {status} | {r.rehomes} | "
             f"{r.missed_docks} | {r.travelled:.0f} | {per100:.2f} | {r.bumps} | {r.wall:.0f} |"
         )
@@ -435,6 +448,30 @@ def self_calibration_rows(runs: list[CoverageRun], horizon: float, out: list[str
     out.append(f"Re-homings with self-calibration / without: **{ratio:.2f}**.")
 
 
+def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None:
+    """The same runs again with wall fixes (the env's `wall_fixes`, the Cye's checkpoints):
+    coverage, re-homings and missed docks side by side."""
+    on = [
+        coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, wall_fixes=True)
+        for r in runs
+    ]
+    out.append(
+        "| wall fixes | runs | mean at 1.5 T* | of the reachable | re-homings per 100 m | "
+        "missed docks | wall fixes |"
+    )
+    out.append("|---|---|---|---|---|---|---|")
+    for name, rs in (("off (default)", runs), ("on", on)):
+        mean = statistics.fmean(r.at_limit for r in rs)
+        reach = statistics.fmean(r.at_limit_of_reachable for r in rs)
+        out.append(
+            f"| {name} | {len(rs)} | {100 * mean:.1f} % | {100 * reach:.1f} % | "
+            f"{per_100m(rs):.2f} | {sum(r.missed_docks for r in rs)} | "
+            f"{sum(r.wall_fixes for r in rs)} |"
+        )
+    ratio = statistics.fmean(r.at_limit for r in on) / statistics.fmean(r.at_limit for r in runs)
+    out.append(f"Coverage at 1.5 T* with wall fixes / without: **{ratio:.2f}**.")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke run: one seed, short runs")
@@ -446,7 +483,7 @@ def main() -> None:
     parser.add_argument("--markdown", action="store_true", help="(output is Markdown anyway)")
     parser.add_argument("--skip-drift", action="store_true")
     args = parser.parse_args()
-    seeds = args.seeds or ([0] if args.quick else [0, 1, 2])
+    seeds = args.seeds or ([0] if args.quick else list(range(6)))
     t0 = time.perf_counter()
     out: list[str] = []
     rate = mj_step_rate(0.5 if args.quick else 2.0)
@@ -479,6 +516,13 @@ def main() -> None:
         )
         ok = sum(r.at_limit >= 0.9 for r in runs)
         out.append(f"Goal >= 90 % within 1.5 T*: {ok} of {len(runs)} runs.")
+        mean = statistics.fmean(r.at_limit for r in runs)
+        reach = statistics.fmean(r.at_limit_of_reachable for r in runs)
+        near = sum(r.at_limit_of_reachable >= 0.9 for r in runs)
+        out.append(
+            f"Mean at 1.5 T*: {100 * mean:.1f} % of the free floor, {100 * reach:.1f} % of what "
+            f"the nozzle can reach; >= 90 % of the reachable floor: {near} of {len(runs)} runs."
+        )
         out.append(f"Re-homings per 100 m over all runs: {per_100m(runs):.2f} (goal <= ~1).")
         missed = sum(r.missed_docks for r in runs)
         trips = missed + sum(r.rehomes for r in runs)
@@ -486,6 +530,10 @@ def main() -> None:
             f"Trips to the dock it missed (its pose off by more than the dock takes): "
             f"{missed} of {trips}."
         )
+        out.append("")
+        out.append("### Wall fixes (the Cye's checkpoints)")
+        out.append("")
+        wall_fix_rows(runs, horizon, out)
         if 0 in obstacles:
             out.append("")
             out.append("### Self-calibration of the odometry at the dock")

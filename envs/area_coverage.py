@@ -34,9 +34,8 @@ clipped driving straight yaws the robot like a turn. Replans are bounded: `max_r
 a row without the swept floor growing leave the rest of a round to the next ones; in the last
 round they begin the rounds again from the dock (the way there gets the robot out of where it
 is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
-`RESTART_SHARE` of the reachable floor is left, and else end the run (a last round driven to
-its end with that much left begins them again too);
-`max_total_replans` (150) in all end it; halfway through a run of fruitless ones the robot goes
+`RESTART_SHARE` of the reachable floor is left, and else end the run; `max_total_replans`
+(150) in all end it; halfway through a run of fruitless ones the robot goes
 home and starts afresh from there (if its pose has drifted half-way to the
 re-homing bound: otherwise the trip re-zeroes nothing). A pass driven to its end that swept
 next to nothing new (its band lies where the trailing nozzle cannot get) is not planned again in
@@ -484,12 +483,6 @@ class AreaCoverageController(Controller):
             self.round += 1
             self._blocked = []
             if self.round >= len(ROUNDS):
-                if self._can_restart(s.t):  # floor is left that a fresh start may get to
-                    self.restarts += 1
-                    self.skipped.append((round(s.t, 1), "rounds begun again (floor left)"))
-                    self._restart = True  # from the dock, as a stalled round's (_replan)
-                    self._replan(s)
-                    return
                 self._finish()
                 return
             self.plan = order_passes(self._passes(ROUNDS[self.round]), (s.x, s.y))

@@ -364,21 +364,6 @@ def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_
     assert ctrl.restarts == 0 and ctrl.status is PrimitiveStatus.FAILED
 
 
-def test_rounds_finished_with_floor_left_begin_again_from_the_dock(empty_room):
-    ctrl, sense = _controller(empty_room)
-    ctrl.round, ctrl.plan = 3, []  # the last round done; most of the room still to sweep
-    ctrl._advance(sense)
-    assert ctrl.status is PrimitiveStatus.RUNNING and ctrl.restarts == 1
-    assert ctrl.skipped[-1][1] == "rounds begun again (floor left)"
-    assert ctrl._homing  # out of wherever the rounds ended, by the dock
-    ctrl.rezeroed(sense)
-    assert ctrl.round == 0 and ctrl.lanes  # the lanes again, for what is left
-    ctrl.restarts = ctrl.max_restarts  # bounded like the stalled round's restarts
-    ctrl.round, ctrl.plan = 3, []
-    ctrl._advance(sense)
-    assert ctrl.status is PrimitiveStatus.FAILED and ctrl.outcome == "partial"
-
-
 def test_a_missed_dock_is_looked_for_round_where_it_should_be_then_left_for_a_while(
     empty_room, monkeypatch
 ):
