@@ -105,7 +105,7 @@ from cye.envs.coverage_plan import free_space_of
 from cye.envs.drive import heading_error
 from cye.envs.navigation import Navigator, PlanningError
 from cye.envs.reach import nozzle_reach
-from cye.envs.swept_belief import SweptBelief
+from cye.envs.swept_belief import SWING_MARGIN, SweptBelief
 from cye.types import AreaCoverage, PrimitiveStatus
 
 #: The rounds of a coverage run, in order (module doc).
@@ -776,6 +776,25 @@ class AreaCoverageController(Controller):
                 return np.array([[s.x, s.y], mid, p])
         return None
 
+    def _way_round(
+        self,
+        x: float,
+        y: float,
+        theta: float,
+        heading: float,
+        *,
+        phi: float | None = None,
+        margin: float = SWING_MARGIN,
+    ) -> float | None:
+        """The sign of a turn in place at (x, y) from `theta` to `heading` that keeps the wagon
+        (trailing at `phi`, default: the model's) `margin` m off the map, the short way tried
+        first; None when neither way is clear."""
+        err = heading_error(theta, heading)
+        for turn in (err, err - math.copysign(2.0 * math.pi, err)):
+            if self.belief.swing_clear(x, y, theta, turn, self._occupied, margin=margin, phi=phi):
+                return math.copysign(1.0, turn)
+        return None
+
     def _reposition(self, s: Sense, heading: float) -> list[tuple[Any, ...]] | None:
         """Steps to a spot along the current heading (ahead up to 0.6 m, or back up to 0.3 m)
         where turning to `heading` keeps the wagon clear, the nearest first; else the escape
@@ -787,16 +806,9 @@ class AreaCoverageController(Controller):
             line = np.array([s.x, s.y]) + k * (p - np.array([s.x, s.y]))
             if min(self._clearance_at(*q) for q in line) < ROBOT_HALF_WIDTH:
                 continue
-            phi = self.belief.phi
-            if d > 0:  # the wagon trails straighter after a drive ahead
-                self.belief.phi = s.theta
-            err = heading_error(s.theta, heading)
-            clear = any(
-                self.belief.swing_clear(p[0], p[1], s.theta, t, self._occupied)
-                for t in (err, err - math.copysign(2.0 * math.pi, err))
-            )
-            self.belief.phi = phi
-            if clear:
+            # the wagon trails straighter after a drive ahead
+            phi = s.theta if d > 0 else None
+            if self._way_round(p[0], p[1], s.theta, heading, phi=phi) is not None:
                 if d > 0:
                     return [("line", (s.x, s.y), p, 0.2)]
                 return [("reverse", -d / BACKOFF_SPEED)]
@@ -808,17 +820,11 @@ class AreaCoverageController(Controller):
         place, each followed by a short drive ahead or back, after which the wagon has room to
         swing round to `heading` (breadth first: the fewest moves, the smallest turns first).
         The swing is checked `PIVOT_MARGIN` off the map; None when no such sequence exists."""
+
         def swing(x: float, y: float, theta: float, phi: float, turn: float) -> bool:
             return self.belief.swing_clear(
                 x, y, theta, turn, self._occupied, margin=PIVOT_MARGIN, phi=phi
             )
-
-        def final(x: float, y: float, theta: float, phi: float) -> float | None:
-            err = heading_error(theta, heading)
-            for turn in (err, err - math.copysign(2.0 * math.pi, err)):
-                if swing(x, y, theta, phi, turn):
-                    return math.copysign(1.0, turn)
-            return None
 
         phi0 = s.theta if self.belief.phi is None else self.belief.phi
         frontier: list[tuple[tuple[float, float, float, float], list[tuple[Any, ...]]]]
@@ -847,7 +853,9 @@ class AreaCoverageController(Controller):
                         )
                         after = th if d > 0 else ph  # driving ahead lines the wagon up behind
                         plan = [*steps, pivot, move]
-                        sign = final(to[0], to[1], th, after)
+                        sign = self._way_round(
+                            to[0], to[1], th, heading, phi=after, margin=PIVOT_MARGIN
+                        )
                         if sign is not None:
                             return [*plan, ("turn", heading, "again", sign)]
                         deeper.append(((to[0], to[1], th, after), plan))
@@ -955,9 +963,9 @@ class AreaCoverageController(Controller):
             return []
         dx, dy, _ = self.dock
         x0, y0, x1, y1 = self.walls
-        ux, gap_x = min(((-1.0, dx - x0), (1.0, x1 - dx)), key=lambda w: w[1])
-        uy, gap_y = min(((-1.0, dy - y0), (1.0, y1 - dy)), key=lambda w: w[1])
-        fixes = [((ux, 0.0), gap_x), ((0.0, uy), gap_y)]
+        across_x, gap_x = min(((-1.0, dx - x0), (1.0, x1 - dx)), key=lambda w: w[1])
+        across_y, gap_y = min(((-1.0, dy - y0), (1.0, y1 - dy)), key=lambda w: w[1])
+        fixes = [((across_x, 0.0), gap_x), ((0.0, across_y), gap_y)]
         steps: list[tuple[Any, ...]] = []
         for (ux, uy), gap in sorted(fixes, key=lambda f: f[1]):
             back = gap - HOME_FIX_STANDOFF
@@ -1129,10 +1137,9 @@ class AreaCoverageController(Controller):
             self._until = s.t + SETTLE_TIME
             return 0.0, 0.0
         if not self._turn_sign:
-            for turn in (err, err - math.copysign(2.0 * math.pi, err)):
-                if self.belief.swing_clear(s.x, s.y, s.theta, turn, self._occupied):
-                    self._turn_sign = math.copysign(1.0, turn)
-                    break
+            sign = self._way_round(s.x, s.y, s.theta, self.step[1])
+            if sign is not None:
+                self._turn_sign = sign
             else:
                 moves = self._reposition(s, self.step[1]) if len(self.step) < 3 else None
                 if moves is None and len(self.step) < 3:

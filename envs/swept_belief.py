@@ -22,6 +22,9 @@ import numpy as np
 
 from .occupancy import OccupancyGrid
 
+#: How far (m) the wagon's predicted swing must keep off what the map marks (`swing_clear`).
+SWING_MARGIN = 0.06
+
 
 class SweptBelief:
     """Believed-swept cells of a grid (same shape as the robot's map)."""
@@ -101,7 +104,7 @@ class SweptBelief:
         theta: float,
         turn: float,
         occupied: Callable[[np.ndarray], np.ndarray],
-        margin: float = 0.06,
+        margin: float = SWING_MARGIN,
         phi: float | None = None,
     ) -> bool:
         """Whether turning in place by `turn` (rad, signed) at (x, y) keeps the wagon, as the
