@@ -190,6 +190,18 @@ class _Gaussians:
         return out
 
 
+def _state_moments(model: HMM, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per state the mean and variance (K, len(dims)) of its emission density on ``dims``
+    (a mixture matched by one Gaussian: its mean and total variance)."""
+    em = model.emission
+    w = em.weights.detach().cpu().double().numpy()[..., None]  # (K, M, 1)
+    mu = em.means.detach().cpu().double().numpy()[..., dims]  # (K, M, d)
+    var = em.diag_covars().detach().cpu().double().numpy()[..., dims]
+    mean = (w * mu).sum(1)
+    total = (w * (var + mu * mu)).sum(1) - mean * mean
+    return mean, np.maximum(total, 1e-12)
+
+
 class WordSpotter:
     """Frame-synchronous keyword spotter over a loop of keyword HMMs and filler HMMs.
 
@@ -628,7 +640,9 @@ class WordSpotter:
 
     def _detection(self, k: int, a: int, b: int, score: float) -> Detection:
         conf = self._confidence(k, a, b)
-        misfit = self._misfit(k, a, b) if self.max_misfit is not None else 0.0
+        # the Viterbi alignment only for what the confidence keeps: the rest is dropped anyway
+        checked = self.max_misfit is not None and conf >= self.threshold
+        misfit = self._misfit(k, a, b) if checked else 0.0
         return Detection(self.labels[k], a, b, self._time(a), self._time(b), conf, score,
                          misfit)
 
@@ -734,18 +748,6 @@ class WordSpotter:
 
 
 # ---------------------------------------------------------------------------- scoring
-
-
-def _state_moments(model: HMM, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per state the mean and variance (K, len(dims)) of its emission density on ``dims``
-    (a mixture matched by one Gaussian: its mean and total variance)."""
-    em = model.emission
-    w = em.weights.detach().cpu().double().numpy()[..., None]  # (K, M, 1)
-    mu = em.means.detach().cpu().double().numpy()[..., dims]  # (K, M, d)
-    var = em.diag_covars().detach().cpu().double().numpy()[..., dims]
-    mean = (w * mu).sum(1)
-    total = (w * (var + mu * mu)).sum(1) - mean * mean
-    return mean, np.maximum(total, 1e-12)
 def align(reference: Sequence[str], hypothesis: Sequence[str]) -> tuple[int, int, int, int]:
     """Minimum-edit alignment of two label sequences (HTK's HResults, unit costs): returns
     (hits, substitutions, deletions, insertions)."""
