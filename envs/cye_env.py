@@ -203,6 +203,14 @@ class CyeEnv(gym.Env):
             raise CyeEnvError("rehome_sigma and rehome_heading must be positive")
         if not (dock_capture > 0 and dock_capture_heading > 0):
             raise CyeEnvError("dock_capture and dock_capture_heading must be positive")
+        for name, flag in (
+            ("self_calibrate", self_calibrate),
+            ("wall_fixes", wall_fixes),
+            ("include_coverage_map", include_coverage_map),
+            ("range_sensors", range_sensors),
+        ):
+            if not isinstance(flag, bool):  # "no" would switch it on
+                raise CyeEnvError(f"{name} must be True or False, got {flag!r}")
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.decision_period = decision_period

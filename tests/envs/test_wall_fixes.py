@@ -101,6 +101,15 @@ def test_a_trip_home_with_an_uncertain_position_touches_the_two_walls_by_the_doc
     env.close()
 
 
+@pytest.mark.parametrize("name", ["wall_fixes", "self_calibrate", "range_sensors"])
+@pytest.mark.parametrize("value", ["no", 1, None])
+def test_a_switch_that_is_no_bool_is_refused(name, value):
+    from cye.envs.cye_env import CyeEnvError
+
+    with pytest.raises(CyeEnvError, match=f"{name} must be True or False, got {value!r}"):
+        gym.make("cye/Vacuum-v1", room="empty_room", **{name: value})
+
+
 def test_wall_fixes_are_off_by_default(empty_room):
     empty_room.reset(seed=0)
     empty_room.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
