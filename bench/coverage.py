@@ -12,14 +12,15 @@
    (a 22 mm cylinder touching the floor at its rims, pyramidal friction cones, soft friction)
    and for the current one, both with a perfect calibration (the model's own artefacts), and
    the current robot with its calibration residuals (median over seeds). A contact row:
-   brushing a wall at a shallow angle.
+   brushing a wall at a shallow angle. The towed wagon falling back in line after a U-turn.
 3. **Whole-room AreaCoverage** over both rooms, with and without 3 random obstacles, on every
    seed: coverage of the free floor against sim time beside the ideal line
    T* = free area / (0.165 m x 0.35 m/s), coverage at 1.5 T*, the status AreaCoverage ended
    with, re-homings per 100 m travelled, and the trips to the dock that missed it (the robot
    stood where it believed the dock was, off by more than the dock takes). Writes
    docs/results/coverage_vs_time.png and a map per case
-   (docs/results/coverage_map_<room>_<n>obs.png).
+   (docs/results/coverage_map_<room>_<n>obs.png). Where the floor still missed at 1.5 T* lies:
+   by distance from the nearest wall or piece of furniture.
 4. **Wall fixes** (the env's `wall_fixes`: squaring up against the room's walls, the Cye's
    checkpoints): the same runs again with them on; coverage, re-homings and missed docks side
    by side.
@@ -51,6 +52,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _calibration import mj_step_rate  # noqa: E402  (bench/, beside this script)
 from _yardstick import LANE, ideal_time  # noqa: E402
+from scipy import ndimage  # noqa: E402
 
 import cye  # noqa: E402,F401
 from cye.envs.map_render import save_map_png  # noqa: E402
@@ -266,6 +268,38 @@ def contact_rows(out: list[str]) -> None:
         env.close()
 
 
+def nozzle_off_track(env) -> float:
+    """How far (m, + to the robot's left) the wagon's nozzle is off the robot's track."""
+    t = env.true_pose
+    p = env.data.site_xpos[env._nozzle][:2] - np.array([t.x, t.y])
+    return math.cos(t.theta) * p[1] - math.sin(t.theta) * p[0]
+
+
+def wagon_rows(out: list[str]) -> None:
+    """How the towed wagon falls back in line behind the robot: after a U-turn in place, the
+    nozzle's distance from the robot's track as it drives on straight (current model, perfect
+    calibration). It sets how close to a wall the nozzle gets on a run that begins turning."""
+    env = make("empty_room", "new")
+    env.reset(seed=0, options={"start": (1.0, 2.5, 0.0)})
+    run(env, Move(v=0.35, duration=3.0 / 0.35))
+    run(env, Move(v=0.0, duration=0.5))
+    offsets = [nozzle_off_track(env)]
+    run(env, Turn(omega=1.5, duration=math.pi / 1.5))
+    run(env, Move(v=0.0, duration=0.5))
+    offsets.append(nozzle_off_track(env))
+    for _ in range(3):
+        run(env, Move(v=0.35, duration=1.0 / 0.35))
+        offsets.append(nozzle_off_track(env))
+    env.close()
+    out.append("")
+    out.append(
+        "| towed wagon, nozzle off the robot's track (m) | after 3 m straight | after a U-turn "
+        "in place | then 1 m on | 2 m on | 3 m on |"
+    )
+    out.append("|---|---|---|---|---|---|")
+    out.append("| current model | " + " | ".join(f"{abs(v):.3f}" for v in offsets) + " |")
+
+
 # ----------------------------------------------------------------------------- coverage
 @dataclass
 class CoverageRun:
@@ -289,6 +323,8 @@ class CoverageRun:
     bumps: int
     wall: float
     wall_fixes: int = 0
+    #: m² of reachable floor not swept at 1.5 T*, per (band, beside) of `missed_floor`
+    missed: dict[tuple[str, str], float] = field(default_factory=dict)
 
     @property
     def t90(self) -> float | None:
@@ -296,6 +332,37 @@ class CoverageRun:
             if c >= 0.9:
                 return t
         return None
+
+
+#: Distance bands (m, from a cell's centre to the nearest wall or furniture surface) for where
+#: the missed floor lies. The first is the grid row along a wall (centres 7.5 cm off it).
+BANDS = ((0.05, 0.1), (0.1, 0.15), (0.15, 0.25), (0.25, 0.5), (0.5, math.inf))
+
+
+def missed_floor(env) -> dict[tuple[str, str], float]:
+    """Where the reachable floor not yet swept lies: m² per distance band (`BANDS`) from the
+    nearest surface, split by what that surface is (a room wall, or furniture and boxes).
+    Distances are measured on the true free floor with the room's border as a wall."""
+    cov = env.coverage
+    res = cov.resolution
+    free = cov.free
+    missed = free & env.reachable & ~cov.cleaned
+    ny, nx = free.shape
+    padded = np.pad(free, 1, constant_values=False)
+    surface = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * res - 0.5 * res
+    cx = (np.arange(nx) + 0.5) * res
+    cy = (np.arange(ny) + 0.5) * res
+    to_wall = np.minimum(
+        np.minimum(cx, nx * res - cx)[None, :], np.minimum(cy, ny * res - cy)[:, None]
+    ) - 0.5 * res
+    beside_wall = to_wall <= surface + 1e-9
+    out = {}
+    for lo, hi in BANDS:
+        band = missed & (surface > lo - 1e-9) & (surface < hi - 1e-9)
+        key = f"{lo:.2f}–{hi:.2f}" if math.isfinite(hi) else f"> {lo:.2f}"
+        out[(key, "wall")] = float((band & beside_wall).sum()) * res * res
+        out[(key, "furniture or a box")] = float((band & ~beside_wall).sum()) * res * res
+    return out
 
 
 def coverage_run(
@@ -331,10 +398,12 @@ def coverage_run(
             curve.append(info["coverage"])
         if at_limit is None and env.time >= limit:
             at_limit, at_reach = info["coverage"], info["coverage_of_reachable"]
+            missed = missed_floor(env)
     times.append(env.time)
     curve.append(info["coverage"])
     if at_limit is None:  # it ended before 1.5 T*
         at_limit, at_reach = info["coverage"], info["coverage_of_reachable"]
+        missed = missed_floor(env)
     traj = np.array(env.true_trajectory)
     travelled = float(np.hypot(*np.diff(traj[:, :2], axis=0).T).sum())
     if out_dir is not None and map_name is not None:
@@ -361,6 +430,7 @@ def coverage_run(
         env.bumps,
         time.perf_counter() - start,
         info["wall_fixes"],
+        missed,
     )
     env.close()
     return result
@@ -427,6 +497,23 @@ def coverage_table(
             f"{r.missed_docks} | {r.travelled:.0f} | {per100:.2f} | {r.bumps} | {r.wall:.0f} |"
         )
     return runs
+
+
+def missed_rows(runs: list[CoverageRun], out: list[str]) -> None:
+    """Mean m² per run of reachable floor not swept at 1.5 T*, by distance from the nearest
+    surface and what it is, per room (`missed_floor`)."""
+    keys = list(runs[0].missed)
+    bands = list(dict.fromkeys(band for band, _ in keys))
+    out.append(
+        "| room | beside | " + " | ".join(f"{b} m" for b in bands) + " | all (m² per run) |"
+    )
+    out.append("|---|---|" + "---|" * (len(bands) + 1))
+    for room in dict.fromkeys(r.room for r in runs):
+        rs = [r for r in runs if r.room == room]
+        for beside in ("wall", "furniture or a box"):
+            means = [statistics.fmean(r.missed[(b, beside)] for r in rs) for b in bands]
+            cells = " | ".join(f"{m:.2f}" for m in means)
+            out.append(f"| {room} | {beside} | {cells} | {sum(means):.2f} |")
 
 
 def per_100m(runs: list[CoverageRun]) -> float:
@@ -499,6 +586,7 @@ def main() -> None:
         out.append("")
         drift_table(seeds, args.quick, out)
         contact_rows(out)
+        wagon_rows(out)
         out.append("")
     out.append("### Whole-room AreaCoverage")
     out.append("")
@@ -530,6 +618,10 @@ def main() -> None:
             f"Trips to the dock it missed (its pose off by more than the dock takes): "
             f"{missed} of {trips}."
         )
+        out.append("")
+        out.append("#### Where the missed floor lies (reachable, not swept at 1.5 T*)")
+        out.append("")
+        missed_rows(runs, out)
         out.append("")
         out.append("### Wall fixes (the Cye's checkpoints)")
         out.append("")
