@@ -475,7 +475,8 @@ def place_unknown_obstacles(
     """Put boxes (x, y, half_x, half_y) into the unknown-obstacle slots; park the rest.
 
     Resizing a geom at run time needs its bounding sphere and box updated too, which is what
-    MuJoCo's broad phase reads.
+    MuJoCo's broad phase reads, and its body's bounding box, which its mid-phase reads (a box
+    grown past the slot's compiled size was otherwise passed through beyond it).
     """
     if len(obstacles) > len(world.unknown_slots):
         raise ValueError(
@@ -489,6 +490,9 @@ def place_unknown_obstacles(
             model.geom_size[geom] = (hx, hy, hz)
             model.geom_rbound[geom] = math.sqrt(hx * hx + hy * hy + hz * hz)
             model.geom_aabb[geom] = (0.0, 0.0, 0.0, hx, hy, hz)
+            bvh = model.body_bvhadr[model.geom_bodyid[geom]]
+            if bvh >= 0:  # the slot's body holds this geom alone, at its origin
+                model.bvh_aabb[bvh] = (0.0, 0.0, 0.0, hx, hy, hz)
             data.mocap_pos[mocap] = (x, y, hz)
         else:
             data.mocap_pos[mocap] = (-10.0 - k, -10.0, PARKED_Z)

@@ -58,6 +58,16 @@ def test_a_box_dropped_ahead_of_a_move_is_bumped_and_collided_with(empty_room):
     assert not empty_room.known_map.is_occupied(2.6, 2.5)
 
 
+def test_a_box_larger_than_its_slot_is_solid_to_its_ends(empty_room):
+    # a slot is compiled as a 0.15 m box; grown to 0.7 m, its far end must stop the robot too
+    # (MuJoCo's mid-phase reads the slot body's bounding box, not only the geom's)
+    long_box = {"x": 2.6, "y": 3.1, "half_x": 0.1, "half_y": 0.7}  # ends 0.6 m to either side
+    empty_room.reset(seed=0, options={"start": START, "obstacles": [long_box]})
+    info = _drive(empty_room)
+    assert info["collisions"] >= 1
+    assert info["true_pose"][0] < 2.5 - 0.125 + 0.02  # stopped at the box's face
+
+
 def test_removing_the_box_clears_the_way(empty_room):
     empty_room.reset(seed=0, options={"start": START})
     empty_room.set_obstacles([AHEAD])
