@@ -45,9 +45,16 @@
         <geom type="cylinder" size="0.065 0.0005" contype="0" conaffinity="2" group="3"
               friction="1.2 0.005 0.0001" solref="0.008 1" mass="0"/>
       </default>
-      <default class="skid">
-        <geom type="sphere" size="0.02" condim="3" priority="1" friction="0.15 0.005 0.0001"
-              rgba="0.2 0.2 0.2 1" mass="0.02"/>
+      <default class="wagon_wheel">
+        <!-- the wagon's two small wheels: they roll freely ahead (the hinge's friction loss,
+             0.016 N m on a 2 cm wheel, is the nozzle's drag: 1.6 N in all) and grip sideways
+             only up to the low friction of a hard wheel on the floor, so the wagon falls back in
+             line behind the robot as a trailer does, and a spin in place swings it round
+             without dragging the drive wheels sideways -->
+        <joint type="hinge" axis="0 1 0" damping="0.001" armature="0.0001" frictionloss="0.016"/>
+        <geom type="cylinder" size="0.02 0.004" zaxis="0 1 0" condim="3" priority="1"
+              friction="0.15 0.005 0.0001" contype="0" conaffinity="2" rgba="0.2 0.2 0.2 1"
+              mass="0.02"/>
       </default>
       <default class="caster">
         <!-- a ball caster: frictionless contact, so it neither drives nor steers -->
@@ -98,11 +105,16 @@
         <geom name="nozzle" class="cye" type="box" size="0.03 0.15 0.012" pos="-0.265 0 0.02"
               rgba="0.15 0.15 0.15 1" contype="0" conaffinity="0" mass="0.02"/>
         <site name="nozzle" pos="-0.265 0 0.01"/>
-        <!-- the wagon glides on two low-friction skids: towed, it trails behind the hitch like
-             a sled (drag acts behind the pin), and a spin in place swings it round without
-             dragging the drive wheels sideways -->
-        <geom name="wagon_left_skid" class="skid" pos="-0.30 0.175 0.02"/>
-        <geom name="wagon_right_skid" class="skid" pos="-0.30 -0.175 0.02"/>
+        <!-- on two wheels: a sled on skids (its drag opposing its whole motion) fell back in
+             line only over metres, its nozzle running off the robot's track meanwhile -->
+        <body name="wagon_left_wheel" pos="-0.30 0.175 0.02">
+          <joint name="wagon_left_wheel" class="wagon_wheel"/>
+          <geom name="wagon_left_tyre" class="wagon_wheel"/>
+        </body>
+        <body name="wagon_right_wheel" pos="-0.30 -0.175 0.02">
+          <joint name="wagon_right_wheel" class="wagon_wheel"/>
+          <geom name="wagon_right_tyre" class="wagon_wheel"/>
+        </body>
       </body>
     </body>
   </worldbody>

@@ -93,6 +93,7 @@ from cye.envs.controllers import (
 from cye.envs.coverage_cells import (
     Cell,
     EdgePass,
+    WallRun,
     edge_passes,
     entry_exit,
     lane_cells,
@@ -100,6 +101,7 @@ from cye.envs.coverage_cells import (
     side_passes,
     still_needed,
     target_region,
+    wall_runs,
 )
 from cye.envs.coverage_plan import free_space_of
 from cye.envs.drive import heading_error
@@ -109,7 +111,7 @@ from cye.envs.swept_belief import SWING_MARGIN, SweptBelief
 from cye.types import AreaCoverage, PrimitiveStatus
 
 #: The rounds of a coverage run, in order (module doc).
-ROUNDS = ("lanes", "edges", "cross", "sides")
+ROUNDS = ("lanes", "walls", "edges", "cross", "sides")
 #: Clearance (m, on the map) the robot needs to turn in place: its chassis corners are 0.24 m
 #: from its centre, and an obstacle's true surface lies up to a grid cell beyond what the map
 #: marks. (The towed wagon's swing is checked on its own, `SweptBelief.swing_clear`.)
@@ -179,6 +181,20 @@ REST_OMEGA, REST_V, SETTLE_TIME = 0.03, 0.02, 0.15
 MAX_BACK_OUTS = 2
 BACK_OUT = 0.4
 FORCED_TURN_RATE = 0.6
+#: Wall runs (`wall_runs`) keep the robot's centre this far (m) from the wall: the chassis' half
+#: width and 2 cm, which leaves the nozzle 7.5 cm off the wall.
+WALL_OFFSET = ROBOT_HALF_WIDTH + 0.02
+#: and end this far (m, the centre) short of what stands ahead: room for the wagon to swing
+#: round when it turns away
+WALL_END_CLEARANCE = 0.75
+#: A wall run starts with the position's uncertainty at most this (m; else the robot re-homes)
+WALL_RUN_SIGMA = 0.1
+#: A wall run's fix is made FIX_STANDOFF m in from the run (facing the wall) at the first spot
+#: of FIX_SPOTS (m along the run from its start) whose clearance, and the clearance TOW_ROOM m
+#: behind it (the wagon's), is FIX_CLEARANCE; the robot merges onto the run over FIX_MERGE m,
+#: and drifts off it as much over its last FIX_MERGE m (`_wall_run_path`).
+FIX_STANDOFF, FIX_MERGE = 0.1, 0.3
+FIX_SPOTS, FIX_CLEARANCE, TOW_ROOM = (-0.5, -0.25, 0.0, 0.25, 0.5), 0.3, 0.35
 #: An edge run is still driven when at least MIN_NEEDED m of its band (EDGE_BAND m wide) needs it.
 EDGE_BAND, MIN_NEEDED = 0.24, 0.25
 #: Speed (m/s) of the short straight hops between lanes.
@@ -359,6 +375,19 @@ class AreaCoverageController(Controller):
         if not need.any():
             return []
         free = free_space_of(grid)
+        if kind == "walls":
+            if self.walls is None:
+                return []
+            return wall_runs(
+                grid,
+                need,
+                self.walls,
+                WALL_OFFSET,
+                region=target_region(self.rect, 0.1),
+                end_clearance=WALL_END_CLEARANCE,
+                extend=self.nozzle_offset,
+                free=free,
+            )
         if kind in ("edges", "sides"):
             runs = {"region": target_region(self.rect, 0.1), "extend": self.nozzle_offset}
             if kind == "sides":
@@ -459,25 +488,37 @@ class AreaCoverageController(Controller):
         self.follower = None
         while True:
             if self.plan:
-                first_edge = isinstance(self.plan[0][0], EdgePass) and not self._edges_checked
-                if self._should_rehome(s, edge=first_edge):
+                first_edge = (
+                    type(self.plan[0][0]) is EdgePass and not self._edges_checked
+                )  # a wall run fixes its own pose first
+                wall_run = isinstance(self.plan[0][0], WallRun)
+                if self._should_rehome(s, edge=first_edge, wall_run=wall_run):
                     self._go_home(s)
                     return
                 self._edges_checked |= first_edge
                 self.current, variant = self.plan.pop(0)
                 self._pass_mark = int(self.belief.swept.sum())
                 self._ends = entry_exit(variant)
-                if isinstance(self.current, EdgePass) and not self._still_needed(variant):
+                if type(self.current) is EdgePass and not self._still_needed(variant):
                     continue  # an earlier pass (a parallel side's) swept its band
                 if isinstance(self.current, Cell):
                     self.lanes = list(variant)
                     self.edge_path = None
                     entry, heading = self.lanes[0][0], _heading(*self.lanes[0])
+                elif isinstance(self.current, WallRun):
+                    self.lanes = []
+                    self.edge_path = self._wall_run_path(self.current, variant)
+                    entry = self.edge_path[0]
+                    heading = _heading(entry, self.edge_path[1])
                 else:
                     self.lanes = []
                     self.edge_path = self._with_leads(variant)
                     entry = self.edge_path[0]
                     heading = _heading(entry, self.edge_path[1])
+                if isinstance(self.current, WallRun):  # fix the pose against its wall first
+                    fix = [("entry", entry, self.current.outward), ("fix", self.wall_fixes)]
+                    self._run(s, [*fix, ("entry", entry, heading), ("sweep",)])
+                    return
                 self._run(s, [("entry", entry, heading), ("sweep",)])
                 return
             self.round += 1
@@ -569,8 +610,19 @@ class AreaCoverageController(Controller):
             self.follower = LaneFollower(np.array([step[1], step[2]]), self.limits, speed=step[3])
             return
         if kind == "fix":  # a wall fix from where the robot now stands, if it can
-            self.steps[:0] = self._wall_touch(s, always=True)
+            touch = self._wall_touch(s, always=True)
+            if len(step) > 1:  # a wall run's: without the fix it is not driven
+                touch.append(("fixed", step[1]))
+            self.steps[:0] = touch
             self._next_step(s)
+            return
+        if kind == "fixed":  # the wall fix a wall run needs: else leave the run
+            if self.wall_fixes > step[1]:
+                self._next_step(s)
+            else:
+                self.skipped.append((round(s.t, 1), "no wall fix for a wall run"))
+                self._block_entry()
+                self._advance(s)
             return
         if kind == "touch":
             self.phase = "touch"
@@ -736,12 +788,12 @@ class AreaCoverageController(Controller):
                 return False
         return True
 
-    def _with_leads(self, path: np.ndarray) -> np.ndarray:
-        """An edge path with a lead-in and a lead-out: the robot merges onto it and leaves it
-        on a gentle slant, never turning in place beside the wall it follows (the swinging
-        wagon would hit it)."""
+    def _with_leads(self, path: np.ndarray, lead_in: bool = True) -> np.ndarray:
+        """An edge path with a lead-in (unless not `lead_in`) and a lead-out: the robot merges
+        onto it and leaves it on a gentle slant, never turning in place beside the wall it
+        follows (the swinging wagon would hit it)."""
         out = [np.asarray(path, dtype=float)]
-        for end, sign in ((0, -1.0), (-1, 1.0)):
+        for end, sign in ((0, -1.0), (-1, 1.0))[0 if lead_in else 1 :]:
             a = path[end]
             b = path[min(6, len(path) - 1)] if end == 0 else path[max(len(path) - 7, 0)]
             t = (a - b) if end == -1 else (b - a)
@@ -758,6 +810,34 @@ class AreaCoverageController(Controller):
                     out.insert(0 if end == 0 else len(out), p[None, :])
                     break
         return np.vstack(out)
+
+    def _wall_run_path(self, run: WallRun, path: np.ndarray) -> np.ndarray:
+        """A wall run's path with its way on and off. It begins at the spot where the robot
+        faces the wall for its fix, `FIX_STANDOFF` m in from the run, at the first of
+        `FIX_SPOTS` (m along the run from its start) with room to turn there, wagon and all, and
+        merges onto the run `FIX_MERGE` m further on. Over its last `FIX_MERGE` m it drifts
+        `FIX_STANDOFF` in again, to where the chassis' corners clear the wall when it turns in
+        place; an edge run's lead-out follows where there is room for one."""
+        path = np.asarray(path, dtype=float)
+        t = path[-1] - path[0]
+        length = float(np.hypot(*t))
+        t = t / max(length, 1e-9)
+        inward = -np.array([math.cos(run.outward), math.sin(run.outward)])
+        along = (path - path[0]) @ t
+        for a in FIX_SPOTS:
+            spot = path[0] + a * t + FIX_STANDOFF * inward
+            if (
+                self._clearance_at(*spot) >= FIX_CLEARANCE
+                and self._clearance_at(*(spot - TOW_ROOM * t)) >= FIX_CLEARANCE
+            ):
+                break
+        keep = along >= a + FIX_MERGE
+        if keep.sum() < 2:
+            return np.vstack([spot[None, :], path[-1:] + FIX_STANDOFF * inward])
+        path, along = path[keep], along[keep]
+        drift = np.clip((along - (length - FIX_MERGE)) / FIX_MERGE, 0.0, 1.0)
+        path = path + (FIX_STANDOFF * drift)[:, None] * inward
+        return np.vstack([spot[None, :], self._with_leads(path, lead_in=False)])
 
     def _escape_path(self, s: Sense) -> np.ndarray | None:
         """A short forward arc out of a tight spot (no room to turn in place): the smallest
@@ -902,8 +982,14 @@ class AreaCoverageController(Controller):
                 self._touch_since = s.t
             elif s.bumped or crawled > reach + slack:
                 # sooner than the wall can be (something the map lacks, or the pose far off),
-                # or no wall where the map has it: no fix, and no mark either
-                self.steps.insert(0, ("reverse", crawled / BACKOFF_SPEED))
+                # or no wall where the map has it: no fix, and no mark either; no wall there
+                # means the pose is off, which the dock puts right
+                back = ("reverse", crawled / BACKOFF_SPEED)
+                if not s.bumped and not self._homing and self._can_home(s.t):
+                    self.skipped.append((round(s.t, 1), "no wall where the map has it"))
+                    self._run(s, [back, ("rehome",)])
+                    return 0.0, 0.0
+                self.steps.insert(0, back)
                 self._next_step(s)
                 return 0.0, 0.0
             return CRAWL_SPEED, 0.0
@@ -925,12 +1011,14 @@ class AreaCoverageController(Controller):
             and t >= self._home_hold
         )
 
-    def _should_rehome(self, s: Sense, edge: bool = False) -> bool:
+    def _should_rehome(self, s: Sense, edge: bool = False, wall_run: bool = False) -> bool:
         """Whether the pose is too uncertain for what comes next: the edge runs keep only a few
-        centimetres from the walls they follow, so they start with at most `edge_sigma`."""
+        centimetres from the walls they follow, so they start with at most `edge_sigma`; a wall
+        run's fix puts right the coordinate across its wall, not the one along it, which must
+        be within `WALL_RUN_SIGMA` for the run to stop short of what stands at its end."""
         if not self._can_home(s.t):
             return False
-        bound = self.edge_sigma if edge else self.rehome_sigma
+        bound = self.edge_sigma if edge else WALL_RUN_SIGMA if wall_run else self.rehome_sigma
         return s.position_sigma > bound or s.heading_sigma > self.rehome_heading
 
     def _go_home(self, s: Sense) -> None:
@@ -1061,8 +1149,11 @@ class AreaCoverageController(Controller):
             if new:
                 after = ("replan",)
             elif self.phase == "sweep" and self.edge_path is not None:
+                # brushing the wall it follows; a wall run, 2 cm from it after a fix, touches
+                # it only with its pose off (or runs into the wall ahead): to the dock
                 self.wall_contacts += 1
-                after = ("leave",)
+                wall_run = isinstance(self.current, WallRun)
+                after = ("rehome",) if wall_run and can_home else ("leave",)
             else:
                 after = ("rehome",) if can_home else ("replan",)
         self._run(s, [("reverse", BACKOFF_TIME), after])

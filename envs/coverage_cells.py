@@ -42,11 +42,13 @@ __all__ = [
     "Cell",
     "EdgePass",
     "Pass",
+    "WallRun",
     "edge_passes",
     "lane_cells",
     "order_passes",
     "side_passes",
     "still_needed",
+    "wall_runs",
 ]
 
 #: Needed stretches closer than this (m) along a pass are driven as one.
@@ -71,6 +73,17 @@ class EdgePass:
     def variants(self) -> list[np.ndarray]:
         """The ways to drive it: forwards or backwards."""
         return [self.path, self.path[::-1]]
+
+
+@dataclass(frozen=True)
+class WallRun(EdgePass):
+    """A straight run beside a room wall, close enough for the nozzle to reach the band along
+    it, begun with a wall fix against that same wall (`wall_runs`): `axis` is the coordinate
+    across the wall, `face` the wall's coordinate and `outward` the heading facing it."""
+
+    axis: int = 0
+    face: float = 0.0
+    outward: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -384,6 +397,68 @@ def _side_runs(
         EdgePass(_substring(part, max(lo - extend, 0.0), min(hi + extend, part.length), False))
         for lo, hi in _runs(flags, s, MERGE_GAP, MIN_RUN)
     ]
+
+
+def wall_runs(
+    grid: OccupancyGrid,
+    need: np.ndarray,
+    walls: Sequence[float],
+    offset: float,
+    *,
+    region: BaseGeometry | None = None,
+    band: Sequence[float] = (0.08, 0.12, 0.16, 0.2),
+    extend: float = 0.39,
+    end_clearance: float = 0.45,
+    min_run: float = 0.5,
+    free: BaseGeometry | None = None,
+) -> list[WallRun]:
+    """Straight runs `offset` m off each of the room's `walls` (x0, y0, x1, y1), where the
+    robot's centre keeps that far from everything on the map, cut back where something stands
+    ahead so the centre keeps `end_clearance` from it (as `side_passes`). Of each, the
+    stretches at least `min_run` long where the band between it and the wall (the cells `band`
+    m off the wall) still has `need`ed cells the nozzle can get to (`extend` m in from the
+    piece's ends: it trails) are kept, extended by `extend` within the piece.
+
+    The run keeps only a couple of centimetres between chassis and wall, which the pose after a
+    wall fix allows (the across-wall coordinate and the heading to about a centimetre and a
+    tenth of a degree, bench/coverage.py) and no other pose does: the controller fixes its pose
+    against the wall first."""
+    free = free_space_of(grid) if free is None else free
+    allowed = free.buffer(-(offset - 0.005), quad_segs=8)
+    if allowed.is_empty:
+        return []
+    x0, y0, x1, y1 = (float(v) for v in walls)
+    sides = (  # (across axis, face, inward normal, a, b): each wall's line at the offset
+        (1, y0, (0.0, 1.0), (x0, y0 + offset), (x1, y0 + offset)),
+        (0, x1, (-1.0, 0.0), (x1 - offset, y0), (x1 - offset, y1)),
+        (1, y1, (0.0, -1.0), (x1, y1 - offset), (x0, y1 - offset)),
+        (0, x0, (1.0, 0.0), (x0 + offset, y1), (x0 + offset, y0)),
+    )
+    out: list[WallRun] = []
+    for axis, face, inward, a, b in sides:
+        n = np.asarray(inward)
+        outward = math.atan2(-n[1], -n[0])
+        line = LineString([a, b])
+        for piece in _parts(line.intersection(allowed)):
+            piece = _short_of_ends(piece, line, max(end_clearance - offset, 0.0))
+            if piece is None:
+                continue
+            parts = [piece] if region is None else _parts(piece.intersection(region))
+            for part in parts:
+                if part.length < MIN_RUN:
+                    continue
+                s = np.linspace(0.0, part.length, max(2, int(math.ceil(part.length / SAMPLE)) + 1))
+                pts = shapely.get_coordinates(shapely.line_interpolate_point(part, s))
+                # the nozzle trails `extend` behind: it sweeps the band only that far in from
+                # the piece's ends, whichever way the run is driven
+                flags = (s >= extend) & (s <= part.length - extend)
+                wanted = np.zeros(len(s), dtype=bool)
+                for off in band:
+                    wanted |= _needed(need, grid, pts - (offset - off) * n)
+                for lo, hi in _runs(flags & wanted, s, MERGE_GAP, min_run):
+                    path = _substring(part, max(lo - extend, 0.0), min(hi + extend, part.length), False)
+                    out.append(WallRun(path, axis=axis, face=face, outward=outward))
+    return out
 
 
 def still_needed(path: np.ndarray, need: np.ndarray, grid: OccupancyGrid, band: float) -> float:
