@@ -21,9 +21,9 @@
    docs/results/coverage_vs_time.png and a map per case
    (docs/results/coverage_map_<room>_<n>obs.png). Where the floor still missed at 1.5 T* lies:
    by distance from the nearest wall or piece of furniture.
-4. **Wall fixes** (the env's `wall_fixes`: squaring up against the room's walls, the Cye's
-   checkpoints): the same runs again with them on; coverage, re-homings and missed docks side
-   by side.
+4. **Wall fixes** (the env's `wall_fixes`, on by default: squaring up against the room's
+   walls, the Cye's checkpoints, and the runs beside the walls that begin with one): the same
+   runs again with them off; coverage, re-homings and missed docks side by side.
 5. **Self-calibration at the dock** (`cye.envs.odometry_calibration`): the obstacle-free runs
    again with it off; re-homings per 100 m and coverage side by side.
 
@@ -373,7 +373,7 @@ def coverage_run(
     out_dir: Path | None,
     map_name: str | None,
     self_calibrate: bool = True,
-    wall_fixes: bool = False,
+    wall_fixes: bool = True,
 ) -> CoverageRun:
     env = gym.make(
         "cye/Vacuum-v0",
@@ -536,18 +536,19 @@ def self_calibration_rows(runs: list[CoverageRun], horizon: float, out: list[str
 
 
 def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None:
-    """The same runs again with wall fixes (the env's `wall_fixes`, the Cye's checkpoints):
-    coverage, re-homings and missed docks side by side."""
-    on = [
-        coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, wall_fixes=True)
-        for r in runs
+    """The same runs again without wall fixes (the env's `wall_fixes`, the Cye's checkpoints,
+    with the wall runs that need them): coverage, re-homings and missed docks side by side."""
+    on = runs
+    runs = [
+        coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, wall_fixes=False)
+        for r in on
     ]
     out.append(
         "| wall fixes | runs | mean at 1.5 T* | of the reachable | re-homings per 100 m | "
         "missed docks | wall fixes |"
     )
     out.append("|---|---|---|---|---|---|---|")
-    for name, rs in (("off (default)", runs), ("on", on)):
+    for name, rs in (("off", runs), ("on (default)", on)):
         mean = statistics.fmean(r.at_limit for r in rs)
         reach = statistics.fmean(r.at_limit_of_reachable for r in rs)
         out.append(

@@ -5,10 +5,18 @@ odometry pose, what it believes it has swept: `SweptBelief`) and runs in rounds,
 afresh for what is still to do (`cye.envs.coverage_cells`):
 
 1. **lanes**: boustrophedon cells, lanes along the rectangle's longer side;
-2. **edges**: straight runs along the walls and furniture, for the bands lanes cannot reach
+2. **walls** (given the room's `walls`): a straight run beside each room wall with the chassis
+   2 cm off it (`WALL_OFFSET`), for the band along it that no other pass gets the nozzle to.
+   No pose but a fresh fix is good enough for that, so each run begins with a wall fix
+   against its own wall, which puts right the heading and the coordinate across the wall;
+   the one along it must be within `WALL_RUN_SIGMA` (else the robot re-homes first). A run
+   whose fix fails is left out, and one that touches its wall says the pose is off: the
+   robot re-homes. Runs end `WALL_END_CLEARANCE` short of what stands ahead, drifting off the
+   wall over their last stretch, so that the wagon has room to swing round (`_wall_run_path`);
+3. **edges**: runs along the walls and furniture, for the bands lanes cannot reach
    (the nozzle trails the robot, and the wagon swings out when it turns);
-3. **cross lanes**: lanes the other way, for what is left (pieces an obstacle cut off);
-4. **sides**: straight runs beside every straight side of the walls and furniture, unrounded,
+4. **cross lanes**: lanes the other way, for what is left (pieces an obstacle cut off);
+5. **sides**: straight runs beside every straight side of the walls and furniture, unrounded,
    for the bands still left: recesses and gaps between furniture the edge runs' rounding drops.
    They go into corners (stopping 0.45 m short of what stands ahead), where the wagon has less
    room, so they come last.
@@ -66,7 +74,8 @@ room wall squarely is followed by a crawl into it: pushing on after the bump squ
 chassis up against the wall, which fixes the heading and the coordinate across the wall
 (`WallFix`, applied by the env). A trip to the dock with an uncertain position first fixes both
 coordinates against the two walls nearest the dock, so that it arrives where the dock's guides
-catch it.
+catch it. Every wall run begins with one (the walls round). A crawl that meets no wall where
+the map has one says the pose is off: the robot re-homes.
 
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
@@ -505,20 +514,18 @@ class AreaCoverageController(Controller):
                     self.lanes = list(variant)
                     self.edge_path = None
                     entry, heading = self.lanes[0][0], _heading(*self.lanes[0])
-                elif isinstance(self.current, WallRun):
+                elif isinstance(self.current, WallRun):  # its pose fixed against its wall first
                     self.lanes = []
                     self.edge_path = self._wall_run_path(self.current, variant)
-                    entry = self.edge_path[0]
-                    heading = _heading(entry, self.edge_path[1])
+                    spot, heading = self.edge_path[0], _heading(*self.edge_path[:2])
+                    fix = [("entry", spot, self.current.outward), ("fix", self.wall_fixes)]
+                    self._run(s, [*fix, ("entry", spot, heading), ("sweep",)])
+                    return
                 else:
                     self.lanes = []
                     self.edge_path = self._with_leads(variant)
                     entry = self.edge_path[0]
                     heading = _heading(entry, self.edge_path[1])
-                if isinstance(self.current, WallRun):  # fix the pose against its wall first
-                    fix = [("entry", entry, self.current.outward), ("fix", self.wall_fixes)]
-                    self._run(s, [*fix, ("entry", entry, heading), ("sweep",)])
-                    return
                 self._run(s, [("entry", entry, heading), ("sweep",)])
                 return
             self.round += 1
@@ -814,10 +821,11 @@ class AreaCoverageController(Controller):
     def _wall_run_path(self, run: WallRun, path: np.ndarray) -> np.ndarray:
         """A wall run's path with its way on and off. It begins at the spot where the robot
         faces the wall for its fix, `FIX_STANDOFF` m in from the run, at the first of
-        `FIX_SPOTS` (m along the run from its start) with room to turn there, wagon and all, and
-        merges onto the run `FIX_MERGE` m further on. Over its last `FIX_MERGE` m it drifts
-        `FIX_STANDOFF` in again, to where the chassis' corners clear the wall when it turns in
-        place; an edge run's lead-out follows where there is room for one."""
+        `FIX_SPOTS` (m along the run from its start) with room to turn there, wagon and all
+        (the last of them otherwise), and merges onto the run `FIX_MERGE` m further on. Over
+        its last `FIX_MERGE` m it drifts `FIX_STANDOFF` in again, to where the chassis' corners
+        clear the wall when it turns in place; an edge run's lead-out follows where there is
+        room for one."""
         path = np.asarray(path, dtype=float)
         t = path[-1] - path[0]
         length = float(np.hypot(*t))

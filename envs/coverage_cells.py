@@ -456,7 +456,8 @@ def wall_runs(
                 for off in band:
                     wanted |= _needed(need, grid, pts - (offset - off) * n)
                 for lo, hi in _runs(flags & wanted, s, MERGE_GAP, min_run):
-                    path = _substring(part, max(lo - extend, 0.0), min(hi + extend, part.length), False)
+                    a, b = max(lo - extend, 0.0), min(hi + extend, part.length)
+                    path = _substring(part, a, b, False)
                     out.append(WallRun(path, axis=axis, face=face, outward=outward))
     return out
 

@@ -143,9 +143,10 @@ class CyeEnv(gym.Env):
             the dock's pose for the dock to take it and fix its pose; a robot that only
             believes it is there has missed the dock, and its odometry stays as it is.
         wall_fixes: AreaCoverage also fixes its pose against the room's walls, the Cye's
-            checkpoints: it crawls into a wall squarely ahead at a lane's end, and into the two
-            walls nearest the dock on the way there (`cye.envs.area_coverage`). Off by default:
-            bench/coverage.py measures it beside the default.
+            checkpoints: it crawls into a wall squarely ahead at a lane's end, into the two
+            walls nearest the dock on the way there, and into each wall before the run that
+            cleans the band along it (`cye.envs.area_coverage`). On by default;
+            bench/coverage.py measures the robot without them beside it.
         max_unknown_obstacles: slots for obstacles that are not on the robot's map.
         trajectory_length: how many poses of the true and odometry trajectories to keep.
     """
@@ -181,7 +182,7 @@ class CyeEnv(gym.Env):
         rehome_heading: float = math.radians(2.5),
         dock_capture: float = 0.15,
         dock_capture_heading: float = math.radians(15.0),
-        wall_fixes: bool = False,
+        wall_fixes: bool = True,
         max_unknown_obstacles: int = 4,
         trajectory_length: int = 20000,
     ) -> None:

@@ -7,9 +7,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from cye.envs.area_coverage import BACKOFF_SPEED
+from cye.envs.area_coverage import BACKOFF_SPEED, ROUNDS
 from cye.envs.rollout import run_primitive
 from cye.types import AreaCoverage, PrimitiveStatus, Vacuum
+
+WALLS, EDGES, LAST = ROUNDS.index("walls"), ROUNDS.index("edges"), len(ROUNDS) - 1
 
 
 def _pose(env):
@@ -157,12 +159,12 @@ def test_a_pass_that_swept_nothing_new_is_not_planned_again_in_its_round(empty_r
     # a pass whose band the trailing nozzle cannot get to would otherwise be the nearest pass
     # again after every replan, and the robot would drive it for ever
     ctrl, sense = _controller(empty_room)
-    ctrl.round = 1  # the edge runs: several passes in one round
+    ctrl.round = EDGES  # the edge runs: several passes in one round
     ctrl._replan(sense)
     assert ctrl.plan
     start, end = (np.asarray(p) for p in ctrl._ends)
     ctrl._pass_done(sense)  # driven to its end: nothing was swept in the meantime
-    assert ctrl.round == 1
+    assert ctrl.round == EDGES
     assert ctrl.skipped[-1][1] == "a pass swept nothing new"
     ctrl._replan(sense)
     entries = [ctrl._ends[0]] + _entries(ctrl.plan)
@@ -180,8 +182,8 @@ def test_fruitless_replans_leave_a_round_for_the_next_and_end_the_run_only_in_th
     assert ctrl.status is PrimitiveStatus.RUNNING
     assert ctrl.skipped[-1][1] == "lanes round left (test)"
     ctrl._replan(sense)
-    assert ctrl.round == 1  # the edge runs, not the lanes again
-    ctrl.round = 3  # the last round, its restarts used up: the same bound ends the run
+    assert ctrl.round == EDGES  # the edge runs, not the lanes again (no walls known)
+    ctrl.round = LAST  # the last round, its restarts used up: the same bound ends the run
     ctrl.restarts = ctrl.max_restarts
     for _ in range(ctrl.max_replans):
         assert ctrl._count("test", sense.t)
@@ -297,12 +299,12 @@ def test_a_robot_its_own_bump_marks_wall_in_forgets_them_instead_of_every_pass(e
 
 def test_a_run_it_could_not_get_into_is_not_planned_again_from_the_same_side(empty_room):
     ctrl, sense = _controller(empty_room)
-    ctrl.round = 1  # the edge runs: each is joined on a lead-in, away from its own entry
+    ctrl.round = EDGES  # the edge runs: each is joined on a lead-in, away from its own entry
     ctrl._replan(sense)
     entry = np.asarray(ctrl._ends[0])
     assert np.hypot(*(ctrl.edge_path[0] - entry)) > 0.3  # the lead-in starts elsewhere
     ctrl._cannot(sense, "no room to turn the wagon round")
-    assert ctrl.round == 1
+    assert ctrl.round == EDGES
     entries = [ctrl._ends[0]] + _entries(ctrl.plan)
     assert min(np.hypot(*(np.array(entries) - entry).T)) > 0.3
 
@@ -345,7 +347,7 @@ def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_
     empty_room,
 ):
     ctrl, sense = _controller(empty_room)
-    ctrl.round = 3  # the last round, stalling: much of the room is still to sweep
+    ctrl.round = LAST  # the last round, stalling: much of the room is still to sweep
     for _ in range(ctrl.max_replans + 1):
         assert ctrl._count("test", sense.t)
     assert ctrl.status is PrimitiveStatus.RUNNING and ctrl.restarts == 1
@@ -356,7 +358,7 @@ def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_
     assert ctrl.round == 0 and ctrl.lanes  # the lanes again, for what is left
     # nothing (next to nothing) left to sweep: the stalled last round ends the run
     ctrl, sense = _controller(empty_room)
-    ctrl.round = 3
+    ctrl.round = LAST
     ctrl.belief.swept[:] = True
     for _ in range(ctrl.max_replans):
         assert ctrl._count("test", sense.t)

@@ -13,6 +13,7 @@ from cye.envs.coverage_cells import (
     order_passes,
     side_passes,
     still_needed,
+    wall_runs,
 )
 from cye.envs.occupancy import OccupancyGrid
 
@@ -104,6 +105,28 @@ def test_side_runs_are_straight_beside_every_wall_and_stop_short_of_what_stands_
         for end in (run.path[0], run.path[-1]):
             ahead = min(end[0] - 0.05, 5.95 - end[0], end[1] - 0.05, 4.95 - end[1], key=abs)
             assert 0.2 <= abs(ahead) <= 0.5
+
+
+def test_wall_runs_keep_close_beside_each_room_wall_and_stop_short_of_what_stands_ahead():
+    # the border cells are the walls here: their faces are 5 cm in
+    walls, offset = (0.05, 0.05, 5.95, 4.95), 0.225
+    grid = room(boxes=[(4.5, 0.05, 5.0, 0.6)])  # a box against the south wall
+    runs = wall_runs(grid, ~grid.occupied, walls, offset, end_clearance=0.75)
+    south = [r for r in runs if r.axis == 1 and r.face == 0.05]
+    assert south and all(np.allclose(r.path[:, 1], 0.05 + offset) for r in south)
+    assert all(r.outward == pytest.approx(-np.pi / 2) for r in south)  # facing the wall
+    for r in south:  # the centre keeps 0.75 m from the west wall and the box ahead
+        xs = r.path[:, 0]
+        assert xs.min() >= 0.05 + 0.75 - 0.01 and xs.max() <= 4.5 - 0.75 + 0.01  # (the map)
+        assert np.ptp(xs) > 2.0
+    for axis, face in ((0, 0.05), (0, 5.95), (1, 4.95)):  # one run along each other wall
+        (r,) = [r for r in runs if r.axis == axis and r.face == pytest.approx(face)]
+        across = r.path[:, 1 - axis]
+        assert np.allclose(np.abs(r.path[:, axis] - face), offset)
+        assert np.ptp(across) > 2.5  # most of the wall's length
+    # the band along the walls swept already: no wall runs
+    need = ~grid.occupied & (grid.clearance() > 0.3)
+    assert wall_runs(grid, need, walls, offset) == []
 
 
 def test_side_runs_reach_a_recess_that_rounded_edge_runs_leave_out():

@@ -1,7 +1,8 @@
 """Wall fixes, the Cye's checkpoints: pushing into a wall squares the robot up against it, which
 fixes its heading and the coordinate across the wall; a bump sooner than the wall fixes nothing
 and marks nothing; a trip to the dock with an uncertain position touches the two walls by the
-dock first. Off by default."""
+dock first; a run beside each wall, close enough for the nozzle to clean the band along it,
+begins with a fix against that wall. On by default."""
 
 import math
 from dataclasses import replace
@@ -110,10 +111,67 @@ def test_a_switch_that_is_no_bool_is_refused(name, value):
         gym.make("cye/Vacuum-v1", room="empty_room", **{name: value})
 
 
-def test_wall_fixes_are_off_by_default(empty_room):
+def test_wall_fixes_are_on_by_default_and_can_be_switched_off(empty_room):
     empty_room.reset(seed=0)
     empty_room.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
-    ctrl = empty_room._controller
-    s = replace(empty_room._sense(False), heading_sigma=1.0, position_sigma=1.0)
+    assert empty_room._controller.walls == (0.0, 0.0, 6.0, 5.0)
+    env = gym.make("cye/Interactive-v0", room="empty_room", wall_fixes=False).unwrapped
+    env.reset(seed=0)
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    s = replace(env._sense(False), heading_sigma=1.0, position_sigma=1.0)
     assert ctrl.walls is None and ctrl._wall_touch(s, always=True) == []
-    assert ctrl._home_fix() == []
+    assert ctrl._home_fix() == [] and ctrl._passes("walls") == []
+    env.close()
+
+
+def _wall_round(start):
+    from cye.envs.area_coverage import ROUNDS
+    from cye.types import Vacuum
+
+    env = gym.make("cye/Interactive-v0", room="empty_room", wall_fixes=True).unwrapped
+    env.reset(seed=0, options={"start": start})
+    env.step(Vacuum(on=True))
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    ctrl.round = ROUNDS.index("walls")  # the lanes done: the runs beside the walls, from here
+    ctrl._replan(env._sense(False))
+    return env, ctrl
+
+
+def test_a_wall_run_begins_with_a_fix_against_its_wall_and_sweeps_the_band_along_it():
+    env, ctrl = _wall_round((3.0, 0.8, -math.pi / 2))
+    run = ctrl.current
+    assert (run.axis, run.face) == (1, 0.0)  # the nearest: along the south wall
+    assert ("fix", 0) in ctrl.steps  # its fix comes before it, and it needs one
+    for _ in range(int(90.0 / env.decision_period)):
+        env.step(Continue())
+        if ctrl.current is not run:
+            break
+    assert ctrl.current is not run and env.wall_fixes >= 1
+    assert not any(why == "no wall fix for a wall run" for _, why in ctrl.skipped)
+    # the grid row 10-15 cm off the wall, which lanes and edge runs never reach, is swept
+    row = env.coverage.cleaned[2, int(1.5 / 0.05) : int(4.5 / 0.05)]
+    assert row.mean() > 0.8
+    env.close()
+
+
+def test_a_wall_run_without_its_fix_is_left_for_the_next():
+    env, ctrl = _wall_round((3.0, 0.8, -math.pi / 2))
+    run = ctrl.current
+    s = env._sense(False)
+    ctrl._run(s, [("fixed", ctrl.wall_fixes)])  # the touch fixed nothing
+    assert ctrl.current is not run
+    assert ctrl.skipped[-1][1] == "no wall fix for a wall run"
+    env.close()
+
+
+def test_a_crawl_that_finds_no_wall_where_the_map_has_one_sends_the_robot_home():
+    env, ctrl, s = _facing_the_east_wall()
+    ctrl._run(s, ctrl._wall_touch(s))
+    ctrl.phase, ctrl.step = "touch", ("touch", 0.0, 0, 5.875, 0.45)
+    ctrl._touch_from, ctrl._touch_since = (s.x - 1.0, s.y), None  # a metre crawled, no bump
+    ctrl._touch(replace(s, bumped=False))
+    assert ctrl.skipped[-1][1] == "no wall where the map has it"
+    assert ctrl.steps == [("rehome",)] and ctrl.phase == "reverse"
+    env.close()
