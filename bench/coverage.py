@@ -173,6 +173,8 @@ def umbmark(env, seed: int, clockwise: bool, side: float = 4.0, speed: float = 0
     believed end minus where the robot truly is), in the start frame (m)."""
     w, h = env.world.room.size
     x0, y0 = (w - side) / 2, (h - side) / 2
+    if clockwise:  # from the square's top left corner: east, then south, inside the hall
+        y0 += side
     heading = 0.0
     env.reset(seed=seed, options={"start": (x0, y0, heading)})
     sign = -1.0 if clockwise else 1.0
