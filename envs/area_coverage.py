@@ -74,8 +74,10 @@ room wall squarely is followed by a crawl into it: pushing on after the bump squ
 chassis up against the wall, which fixes the heading and the coordinate across the wall
 (`WallFix`, applied by the env). A trip to the dock with an uncertain position first fixes both
 coordinates against the two walls nearest the dock, so that it arrives where the dock's guides
-catch it. Every wall run begins with one (the walls round). A crawl that meets no wall where
-the map has one says the pose is off: the robot re-homes.
+catch it. Every wall run begins with one (the walls round), and a hop to the next lane
+that heads for a room wall close ahead, with the position uncertain, is preceded by one against
+that wall (`HOP_FIX_SIGMA`): the lanes there keep the chassis only a few centimetres off it.
+A crawl that meets no wall where the map has one says the pose is off: the robot re-homes.
 
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
@@ -161,6 +163,9 @@ PIVOT_DEPTH, PIVOT_MARGIN = 2, 0.0
 #: is something else; none by as much past it, and the fix is given up.
 TOUCH_SHARE, TOUCH_ALIGN, TOUCH_REACH = 0.8, math.radians(15.0), 0.8
 CRAWL_SPEED, SQUARE_TIME, TOUCH_SLACK = 0.1, 1.0, 0.1
+#: Past this position uncertainty (m), a hop to the next lane that heads for a room wall close
+#: ahead is preceded by a wall fix against it (`_hop_fix`)
+HOP_FIX_SIGMA = 0.04
 WALL_FIX_SIGMA = (0.01, math.radians(0.5))
 #: A trip to the dock with the pose more uncertain than this (m) first fixes it against the wall
 #: nearest the dock, from this far (m) off it (`_home_fix`).
@@ -555,7 +560,8 @@ class AreaCoverageController(Controller):
             self._go_home(s)
             return
         lane = self.lanes[0]
-        self._run(s, [*self._wall_touch(s), ("entry", lane[0], _heading(*lane)), ("sweep",)])
+        touch = self._wall_touch(s) or self._hop_fix(s, lane[0])
+        self._run(s, [*touch, ("entry", lane[0], _heading(*lane)), ("sweep",)])
 
 
     # ------------------------------------------------------------------ steps
@@ -978,6 +984,25 @@ class AreaCoverageController(Controller):
         if len(pts) and self._occupied(pts).any():
             return []
         return [("turn", heading), ("touch", heading, axis, face - sign * CHASSIS_FRONT, reach)]
+
+    def _hop_fix(self, s: Sense, entry: np.ndarray) -> list[tuple[Any, ...]]:
+        """Steps of a wall fix before the hop to the next lane, or none: where the hop heads
+        squarely for a room wall within `TOUCH_REACH` and the position's uncertainty has
+        passed `HOP_FIX_SIGMA` (the lanes keep the chassis only `lane_margin` minus its
+        half-width off a wall), the robot turns to face it and fixes the coordinate across it
+        (a lane end fixes the other one)."""
+        if self.walls is None or s.position_sigma <= HOP_FIX_SIGMA:
+            return []
+        hop = math.atan2(entry[1] - s.y, entry[0] - s.x)
+        heading = math.remainder(round(hop / (0.5 * math.pi)) * 0.5 * math.pi, 2.0 * math.pi)
+        if abs(heading_error(hop, heading)) > TOUCH_ALIGN:
+            return []
+        c, si = round(math.cos(heading)), round(math.sin(heading))
+        x0, y0, x1, y1 = self.walls
+        gap = (x1 - s.x if c > 0 else s.x - x0) if c else (y1 - s.y if si > 0 else s.y - y0)
+        if not 0.0 < gap - CHASSIS_FRONT <= TOUCH_REACH:
+            return []
+        return [("turn", heading), ("fix",)]
 
     def _touch(self, s: Sense) -> tuple[float, float]:
         """Crawl into the wall ahead and push on until squared up against it, then ask the env

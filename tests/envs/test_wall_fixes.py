@@ -175,3 +175,20 @@ def test_a_crawl_that_finds_no_wall_where_the_map_has_one_sends_the_robot_home()
     assert ctrl.skipped[-1][1] == "no wall where the map has it"
     assert ctrl.steps == [("rehome",)] and ctrl.phase == "reverse"
     env.close()
+
+
+def test_an_uncertain_hop_to_the_next_lane_towards_a_wall_close_ahead_fixes_against_it_first():
+    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
+    env.reset(seed=0, options={"start": (3.0, 4.4, 0.0)})  # a lane end, 0.6 m from the north wall
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    s = env._sense(False)
+    north = np.array([3.0, 4.565])  # the next lane: a hop north
+    assert ctrl._hop_fix(replace(s, position_sigma=0.1), north) == [
+        ("turn", pytest.approx(math.pi / 2)),
+        ("fix",),
+    ]
+    assert ctrl._hop_fix(replace(s, position_sigma=0.01), north) == []  # sure enough of itself
+    south = np.array([3.0, 4.235])  # hopping away from the wall: nothing to fix against
+    assert ctrl._hop_fix(replace(s, position_sigma=0.1), south) == []
+    env.close()
