@@ -502,10 +502,12 @@ class AreaCoverageController(Controller):
         self.follower = None
         while True:
             if self.plan:
+                wall_run = isinstance(self.plan[0][0], WallRun)  # it fixes its own pose
                 first_edge = (
-                    type(self.plan[0][0]) is EdgePass and not self._edges_checked
-                )  # a wall run fixes its own pose first
-                wall_run = isinstance(self.plan[0][0], WallRun)
+                    isinstance(self.plan[0][0], EdgePass)
+                    and not wall_run
+                    and not self._edges_checked
+                )
                 if self._should_rehome(s, edge=first_edge, wall_run=wall_run):
                     self._go_home(s)
                     return
@@ -513,7 +515,8 @@ class AreaCoverageController(Controller):
                 self.current, variant = self.plan.pop(0)
                 self._pass_mark = int(self.belief.swept.sum())
                 self._ends = entry_exit(variant)
-                if type(self.current) is EdgePass and not self._still_needed(variant):
+                edge = isinstance(self.current, EdgePass) and not isinstance(self.current, WallRun)
+                if edge and not self._still_needed(variant):
                     continue  # an earlier pass (a parallel side's) swept its band
                 if isinstance(self.current, Cell):
                     self.lanes = list(variant)

@@ -81,9 +81,9 @@ class WallRun(EdgePass):
     it, begun with a wall fix against that same wall (`wall_runs`): `axis` is the coordinate
     across the wall, `face` the wall's coordinate and `outward` the heading facing it."""
 
-    axis: int = 0
-    face: float = 0.0
-    outward: float = 0.0
+    axis: int
+    face: float
+    outward: float
 
 
 @dataclass(frozen=True)
