@@ -1143,7 +1143,8 @@ class AreaCoverageController(Controller):
         """A bump: always back off first (briefly: the towed wagon). Driving ahead into
         something new: put it on the map and plan the round again. A bump the known map
         explains (a wall) means the pose is off: re-home (brushing the wall an edge run follows:
-        leave it at a slant instead). Turning in place or on a tight arc (the wagon swung
+        leave it at a slant instead; a wall run, 2 cm off a wall it was just fixed against,
+        re-homes). Turning in place or on a tight arc (the wagon swung
         into something): nothing ahead to mark; drop the pass."""
         if not self._count("bumps", s.t):
             return 0.0, 0.0
