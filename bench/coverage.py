@@ -52,10 +52,10 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _calibration import mj_step_rate  # noqa: E402  (bench/, beside this script)
 from _yardstick import LANE, ideal_time  # noqa: E402
-from scipy import ndimage  # noqa: E402
 
 import cye  # noqa: E402,F401
 from cye.envs.map_render import save_map_png  # noqa: E402
+from cye.envs.occupancy import OccupancyGrid  # noqa: E402
 from cye.envs.rollout import steps_of  # noqa: E402
 from cye.types import AreaCoverage, Continue, Move, Turn, Vacuum  # noqa: E402
 
@@ -350,8 +350,8 @@ def missed_floor(env) -> dict[tuple[str, str], float]:
     free = cov.free
     missed = free & env.reachable & ~cov.cleaned
     ny, nx = free.shape
-    padded = np.pad(free, 1, constant_values=False)
-    surface = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * res - 0.5 * res
+    truth = OccupancyGrid(~free, res, cov.origin)  # the grid's edge counts as a wall
+    surface = truth.clearance() - 0.5 * res
     cx = (np.arange(nx) + 0.5) * res
     cy = (np.arange(ny) + 0.5) * res
     to_wall = np.minimum(
@@ -541,7 +541,7 @@ def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> No
     """The same runs again without wall fixes (the env's `wall_fixes`, the Cye's checkpoints,
     with the wall runs that need them): coverage, re-homings and missed docks side by side."""
     on = runs
-    runs = [
+    off = [
         coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, wall_fixes=False)
         for r in on
     ]
@@ -550,7 +550,7 @@ def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> No
         "missed docks | wall fixes |"
     )
     out.append("|---|---|---|---|---|---|---|")
-    for name, rs in (("off", runs), ("on (default)", on)):
+    for name, rs in (("off", off), ("on (default)", on)):
         mean = statistics.fmean(r.at_limit for r in rs)
         reach = statistics.fmean(r.at_limit_of_reachable for r in rs)
         out.append(
@@ -558,7 +558,7 @@ def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> No
             f"{per_100m(rs):.2f} | {sum(r.missed_docks for r in rs)} | "
             f"{sum(r.wall_fixes for r in rs)} |"
         )
-    ratio = statistics.fmean(r.at_limit for r in on) / statistics.fmean(r.at_limit for r in runs)
+    ratio = statistics.fmean(r.at_limit for r in on) / statistics.fmean(r.at_limit for r in off)
     out.append(f"Coverage at 1.5 T* with wall fixes / without: **{ratio:.2f}**.")
 
 

@@ -503,11 +503,8 @@ class AreaCoverageController(Controller):
         while True:
             if self.plan:
                 wall_run = isinstance(self.plan[0][0], WallRun)  # it fixes its own pose
-                first_edge = (
-                    isinstance(self.plan[0][0], EdgePass)
-                    and not wall_run
-                    and not self._edges_checked
-                )
+                edge = isinstance(self.plan[0][0], EdgePass) and not wall_run
+                first_edge = edge and not self._edges_checked
                 if self._should_rehome(s, edge=first_edge, wall_run=wall_run):
                     self._go_home(s)
                     return
@@ -515,7 +512,6 @@ class AreaCoverageController(Controller):
                 self.current, variant = self.plan.pop(0)
                 self._pass_mark = int(self.belief.swept.sum())
                 self._ends = entry_exit(variant)
-                edge = isinstance(self.current, EdgePass) and not isinstance(self.current, WallRun)
                 if edge and not self._still_needed(variant):
                     continue  # an earlier pass (a parallel side's) swept its band
                 if isinstance(self.current, Cell):
@@ -565,7 +561,6 @@ class AreaCoverageController(Controller):
         lane = self.lanes[0]
         touch = self._wall_touch(s) or self._hop_fix(s, lane[0])
         self._run(s, [*touch, ("entry", lane[0], _heading(*lane)), ("sweep",)])
-
 
     # ------------------------------------------------------------------ steps
     def _run(self, s: Sense, steps: list[tuple[Any, ...]]) -> None:
@@ -968,18 +963,12 @@ class AreaCoverageController(Controller):
             not always and s.heading_sigma <= TOUCH_SHARE * self.rehome_heading
         ):
             return []
-        quarter = round(s.theta / (0.5 * math.pi))
-        heading = math.remainder(quarter * 0.5 * math.pi, 2.0 * math.pi)
-        if abs(heading_error(s.theta, heading)) > TOUCH_ALIGN:
+        ahead = self._wall_ahead(s.x, s.y, s.theta)
+        if ahead is None:
             return []
+        heading, axis, face, reach = ahead
         c, si = round(math.cos(heading)), round(math.sin(heading))
-        x0, y0, x1, y1 = self.walls
-        axis, sign = (0, c) if c else (1, si)
-        face = (x1 if c > 0 else x0) if c else (y1 if si > 0 else y0)
-        here = s.x if axis == 0 else s.y
-        reach = sign * (face - here) - CHASSIS_FRONT  # crawl until the front meets the wall
-        if not 0.0 < reach <= TOUCH_REACH:
-            return []
+        sign = c if axis == 0 else si
         along = np.arange(0.0, reach - 0.025, 0.05) + CHASSIS_FRONT
         side = np.array([-ROBOT_HALF_WIDTH, 0.0, ROBOT_HALF_WIDTH])
         a, b = (m.ravel() for m in np.meshgrid(along, side))
@@ -996,16 +985,30 @@ class AreaCoverageController(Controller):
         (a lane end fixes the other one)."""
         if self.walls is None or s.position_sigma <= HOP_FIX_SIGMA:
             return []
-        hop = math.atan2(entry[1] - s.y, entry[0] - s.x)
-        heading = math.remainder(round(hop / (0.5 * math.pi)) * 0.5 * math.pi, 2.0 * math.pi)
-        if abs(heading_error(hop, heading)) > TOUCH_ALIGN:
-            return []
+        ahead = self._wall_ahead(s.x, s.y, math.atan2(entry[1] - s.y, entry[0] - s.x))
+        return [] if ahead is None else [("turn", ahead[0]), ("fix",)]
+
+    def _wall_ahead(
+        self, x: float, y: float, direction: float
+    ) -> tuple[float, int, float, float] | None:
+        """The room wall squarely ahead of (x, y) looking along `direction` (within
+        `TOUCH_ALIGN` of its normal) whose face the chassis' front is at most `TOUCH_REACH`
+        from: (the heading facing it, the axis across it, its coordinate, that distance), or
+        None."""
+        assert self.walls is not None
+        heading = math.remainder(
+            round(direction / (0.5 * math.pi)) * 0.5 * math.pi, 2.0 * math.pi
+        )
+        if abs(heading_error(direction, heading)) > TOUCH_ALIGN:
+            return None
         c, si = round(math.cos(heading)), round(math.sin(heading))
         x0, y0, x1, y1 = self.walls
-        gap = (x1 - s.x if c > 0 else s.x - x0) if c else (y1 - s.y if si > 0 else s.y - y0)
-        if not 0.0 < gap - CHASSIS_FRONT <= TOUCH_REACH:
-            return []
-        return [("turn", heading), ("fix",)]
+        axis, sign = (0, c) if c else (1, si)
+        face = (x1 if c > 0 else x0) if c else (y1 if si > 0 else y0)
+        reach = sign * (face - (x if axis == 0 else y)) - CHASSIS_FRONT
+        if not 0.0 < reach <= TOUCH_REACH:
+            return None
+        return heading, axis, face, reach
 
     def _touch(self, s: Sense) -> tuple[float, float]:
         """Crawl into the wall ahead and push on until squared up against it, then ask the env
