@@ -35,7 +35,7 @@ import shapely.ops
 from shapely.geometry import LineString, box
 from shapely.geometry.base import BaseGeometry
 
-from .coverage_plan import free_space_of, line_intervals
+from .coverage_plan import _nonneg, _rect, free_space_of, line_intervals
 from .occupancy import OccupancyGrid
 
 __all__ = [
@@ -422,12 +422,16 @@ def wall_runs(
     The run keeps only a couple of centimetres between chassis and wall, which the pose after a
     wall fix allows (the across-wall coordinate and the heading to about a centimetre and a
     tenth of a degree, bench/coverage.py) and no other pose does: the controller fixes its pose
-    against the wall first."""
+    against the wall first. Walls that are not four finite numbers with x0 < x1 and y0 < y1, or
+    an offset that is not positive, raise ValueError."""
+    x0, y0, x1, y1 = _rect(walls)
+    if x0 >= x1 or y0 >= y1:
+        raise ValueError(f"walls must be (x0, y0, x1, y1) with x0 < x1 and y0 < y1, got {walls}")
+    offset = _nonneg("offset", offset, positive=True)
     free = free_space_of(grid) if free is None else free
     allowed = free.buffer(-(offset - 0.005), quad_segs=8)
     if allowed.is_empty:
         return []
-    x0, y0, x1, y1 = (float(v) for v in walls)
     sides = (  # (across axis, face, inward normal, a, b): each wall's line at the offset
         (1, y0, (0.0, 1.0), (x0, y0 + offset), (x1, y0 + offset)),
         (0, x1, (-1.0, 0.0), (x1 - offset, y0), (x1 - offset, y1)),

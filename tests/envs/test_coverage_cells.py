@@ -129,6 +129,22 @@ def test_wall_runs_keep_close_beside_each_room_wall_and_stop_short_of_what_stand
     assert wall_runs(grid, need, walls, offset) == []
 
 
+@pytest.mark.parametrize(
+    "walls, offset, message",
+    [
+        ((0.05, 0.05, 5.95), 0.225, r"rect must be four numbers"),
+        ((0.05, np.nan, 5.95, 4.95), 0.225, r"rect corners must be finite"),
+        ((5.95, 0.05, 0.05, 4.95), 0.225, r"walls must be \(x0, y0, x1, y1\) with x0 < x1"),
+        ((0.05, 0.05, 5.95, 4.95), 0.0, r"offset must be a finite number > 0, got 0.0"),
+        ((0.05, 0.05, 5.95, 4.95), np.inf, r"offset must be a finite number > 0"),
+    ],
+)
+def test_wall_runs_refuse_bad_walls_or_offset(walls, offset, message):
+    grid = room()
+    with pytest.raises(ValueError, match=message):
+        wall_runs(grid, ~grid.occupied, walls, offset)
+
+
 def test_side_runs_reach_a_recess_that_rounded_edge_runs_leave_out():
     # a 1.0 m wide recess between two boxes against the top wall
     grid = room(boxes=[(1.0, 3.9, 2.0, 5.0), (3.0, 3.9, 4.0, 5.0)])
