@@ -35,7 +35,7 @@ import shapely.ops
 from shapely.geometry import LineString, box
 from shapely.geometry.base import BaseGeometry
 
-from .coverage_plan import _nonneg, _rect, free_space_of, line_intervals
+from .coverage_plan import free_space_of, line_intervals
 from .occupancy import OccupancyGrid
 
 __all__ = [
@@ -424,10 +424,20 @@ def wall_runs(
     tenth of a degree, bench/coverage.py) and no other pose does: the controller fixes its pose
     against the wall first. Walls that are not four finite numbers with x0 < x1 and y0 < y1, or
     an offset that is not positive, raise ValueError."""
-    x0, y0, x1, y1 = _rect(walls)
-    if x0 >= x1 or y0 >= y1:
-        raise ValueError(f"walls must be (x0, y0, x1, y1) with x0 < x1 and y0 < y1, got {walls}")
-    offset = _nonneg("offset", offset, positive=True)
+    try:
+        corners = np.asarray(walls, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        corners = np.full(1, np.nan)
+    if corners.shape != (4,) or not np.all(np.isfinite(corners)) or not (
+        corners[0] < corners[2] and corners[1] < corners[3]
+    ):
+        raise ValueError(
+            "walls must be four finite numbers (x0, y0, x1, y1) with x0 < x1 and y0 < y1, "
+            f"got {walls!r}"
+        )
+    if not (math.isfinite(offset) and offset > 0):
+        raise ValueError(f"offset must be a finite number > 0, got {offset}")
+    x0, y0, x1, y1 = (float(v) for v in corners)
     free = free_space_of(grid) if free is None else free
     allowed = free.buffer(-(offset - 0.005), quad_segs=8)
     if allowed.is_empty:

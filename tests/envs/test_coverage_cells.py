@@ -132,9 +132,10 @@ def test_wall_runs_keep_close_beside_each_room_wall_and_stop_short_of_what_stand
 @pytest.mark.parametrize(
     "walls, offset, message",
     [
-        ((0.05, 0.05, 5.95), 0.225, r"rect must be four numbers"),
-        ((0.05, np.nan, 5.95, 4.95), 0.225, r"rect corners must be finite"),
-        ((5.95, 0.05, 0.05, 4.95), 0.225, r"walls must be \(x0, y0, x1, y1\) with x0 < x1"),
+        ((0.05, 0.05, 5.95), 0.225, r"walls must be four finite numbers .* got \(0.05, 0.05"),
+        ((0.05, np.nan, 5.95, 4.95), 0.225, r"walls must be four finite numbers"),
+        (("a", 0.05, 5.95, 4.95), 0.225, r"walls must be four finite numbers"),
+        ((5.95, 0.05, 0.05, 4.95), 0.225, r"with x0 < x1 and y0 < y1, got \(5.95"),
         ((0.05, 0.05, 5.95, 4.95), 0.0, r"offset must be a finite number > 0, got 0.0"),
         ((0.05, 0.05, 5.95, 4.95), np.inf, r"offset must be a finite number > 0"),
     ],
