@@ -469,12 +469,15 @@ class FusionEngine:
             out.append(FusionEvent("rejected", t, f"{text!r}: " + "; ".join(problems),
                                    symbols=tuple(words)))  # fmt: skip
             return out
-        # fillers ride along with the command they stand in (or next to)
+        # fillers ride along with the command they stand in (or next to), and so does an
+        # address that ends the utterance
         pos = [k for k, w in enumerate(words) if self._norm(w) not in sem.fillers]
         for c, (e, i, n, _, a) in enumerate(cmds):
             lo = pos[a] if c > 0 else 0
             hi = pos[i + n - 1] + 1 if c < len(cmds) - 1 else len(words)
             fill = [w for w in words[lo:hi] if self._norm(w) in sem.fillers]
+            if c == len(cmds) - 1:  # an address after the last command ("yes, Cye") too
+                fill += kept[i + n :]
             out += self._start_command(e, kept[a : i + n], names[a : i + n], i - a, fill)
         return out
 

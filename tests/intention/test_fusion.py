@@ -200,6 +200,17 @@ def test_addressing_is_optional(address):
     assert [r.task for r in tasks(say(address + "go home"))] == ["gohome"]
 
 
+def test_an_address_after_the_last_command_rides_along_with_it_and_is_not_lost():
+    # "Cye" heard first, then "yes" that began no later: the utterance reads "yes cye"
+    eng = FusionEngine(pose=POSE)
+    cye = Symbol("word", "cye", 0.0, 1.0, 1.0, "speech")
+    yes = Symbol("word", "yes", 0.0, 0.0, 1.0, "speech")
+    events = eng.push(cye) + eng.push(yes) + eng.flush()
+    (task,) = [e for e in events if e.kind == "task"]
+    assert task.request.task == "accept_suggestion"
+    assert {id(cye), id(yes)} <= {id(s) for s in task.symbols}
+
+
 def test_commands_for_the_other_robot_are_rejected():
     ev = fuse(say("green robot go home"))
     assert kinds(ev) == ["rejected"] and "another robot" in ev[0].reason
