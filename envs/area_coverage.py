@@ -6,15 +6,19 @@ afresh for what is still to do (`cye.envs.coverage_cells`):
 
 1. **lanes**: boustrophedon cells, lanes along the rectangle's longer side;
 2. **walls** (given the room's `walls`): a straight run beside each room wall with the chassis
-   2 cm off it (`WALL_OFFSET`), for the band along it that no other pass gets the nozzle to.
+   2 cm off it (`WALL_OFFSET`), for the band along it that no other pass gets the nozzle to,
+   and beside each side of box furniture on the known map (`furniture`: a sofa's front,
+   `cye.envs.faces`) 4.5 cm off it (`FURNITURE_OFFSET`: the run passes the side's end).
    No pose but a fresh fix is good enough for that, so each run begins with a wall fix
-   against its own wall, which puts right the heading and the coordinate across the wall;
+   against its own face, which puts right the heading and the coordinate across it;
    the one along it must be within `WALL_RUN_SIGMA` (else the robot re-homes first). A run
-   whose fix fails is left out, and one that touches its wall says the pose is off: the
+   whose fix fails is left out, and one that touches its room wall says the pose is off: the
    robot re-homes. Runs end `WALL_END_CLEARANCE` short of what stands ahead, drifting off the
    wall over their last stretch, so that the wagon has room to swing round (`_wall_run_path`);
 3. **edges**: runs along the walls and furniture, for the bands lanes cannot reach
-   (the nozzle trails the robot, and the wagon swings out when it turns);
+   (the nozzle trails the robot, and the wagon swings out when it turns), and straight runs
+   beside the hull of each island of things too close together to pass between (a chair and
+   the table legs by it, `island_hulls`), whose legs have no sides of their own;
 4. **cross lanes**: lanes the other way, for what is left (pieces an obstacle cut off);
 5. **sides**: straight runs beside every straight side of the walls and furniture, unrounded,
    for the bands still left: recesses and gaps between furniture the edge runs' rounding drops.
@@ -33,25 +37,26 @@ no spot along its heading lets the wagon swing round either (pinned between a wa
 mark, the wagon jackknifed), it plans a multi-point turn: partial turns with short drives
 ahead or back between them (`_multi_point_turn`).
 
-A bump always makes the robot back off a little first. Driving ahead into something new, it
-puts it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map
-explains (a wall) says the pose is off: the robot re-homes; a bump while turning (the swinging
-wagon) drops that way into the pass for the round. Which of the two a bump is, the robot tells
-by what it was doing (the turn rate it asked for), not by how fast the impact spun it: a corner
-clipped driving straight yaws the robot like a turn. Replans are bounded: `max_replans` (12) in
-a row without the swept floor growing leave the rest of a round to the next ones; in the last
-round they begin the rounds again from the dock (the way there gets the robot out of where it
-is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
-`RESTART_SHARE` of the reachable floor is left, and else end the run; `max_total_replans`
-(150) in all end it; halfway through a run of fruitless ones the robot goes
-home and starts afresh from there (if its pose has drifted half-way to the
-re-homing bound: otherwise the trip re-zeroes nothing). A pass driven to its end that swept
-next to nothing new (its band lies where the trailing nozzle cannot get) is not planned again in
-its round. Backing out of a spot never pushes the wagon into what the map has behind it: with
-no room behind, the robot goes ahead instead (`_room_behind`; the short back-off after a bump
-stays). A robot its own bump marks cut off from the room (no path to a pass, nor to the dock)
-forgets the marks round it, as one replan, instead of counting every pass as unreachable. So a
-robot boxed in by obstacles ends, partial, instead of trying forever.
+A bump always makes the robot back off a little first. Driving ahead into something new, it puts
+it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
+wall) says the pose is off: the robot re-homes; a bump while turning (the swinging wagon) drops
+that way into the pass for the round, and a second one where the first came makes the robot back
+out of the spot first (every plan from there turns there). Which of the two a bump is, the robot
+tells by what it was doing (the turn rate it asked for), not by how fast the impact spun it: a
+corner clipped driving straight yaws the robot like a turn. Replans are bounded: `max_replans`
+(12) in a row without the swept floor growing leave the rest of a round to the next ones; in the
+last round they begin the rounds again from the dock (the way there gets the robot out of where
+it is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
+`RESTART_SHARE` of the reachable floor is left, and else end the run; `max_total_replans` (150)
+in all end it; halfway through a run of fruitless ones the robot goes home and starts afresh
+from there (if its pose has drifted half-way to the re-homing bound: otherwise the trip
+re-zeroes nothing). A pass driven to its end that swept next to nothing new (its band lies where
+the trailing nozzle cannot get) is not planned again in its round. Backing out of a spot never
+pushes the wagon into what the map has behind it: with no room behind, the robot goes ahead
+instead (`_room_behind`; the short back-off after a bump stays). A robot its own bump marks cut
+off from the room (no path to a pass, nor to the dock) forgets the marks round it, as one
+replan, instead of counting every pass as unreachable. So a robot boxed in by obstacles ends,
+partial, instead of trying forever.
 
 **Re-homing**: before every lane and pass the pose uncertainty the env propagates
 (`cye.envs.pose_uncertainty`) is checked; past `rehome_sigma` (m) or `rehome_heading` (rad), or
@@ -70,14 +75,19 @@ the way) is out of reach for the moment: it carries on as it can and tries the d
 
 **Wall fixes** (given the room's `walls`; the env's `wall_fixes`): the Cye's checkpoints. Once
 the heading's uncertainty is `TOUCH_SHARE` of its re-homing bound, a lane that ends facing a
-room wall squarely is followed by a crawl into it: pushing on after the bump squares the
-chassis up against the wall, which fixes the heading and the coordinate across the wall
-(`WallFix`, applied by the env). A trip to the dock with an uncertain position first fixes both
-coordinates against the two walls nearest the dock, so that it arrives where the dock's guides
-catch it. Every wall run begins with one (the walls round), and a hop to the next lane
-that heads for a room wall close ahead, with the position uncertain, is preceded by one against
-that wall (`HOP_FIX_SIGMA`): the lanes there keep the chassis only a few centimetres off it.
-A crawl that meets no wall where the map has one says the pose is off: the robot re-homes.
+room wall squarely is followed by a crawl into it: pushing on after the bump squares the chassis
+up against the wall, which fixes the heading and the coordinate across the wall (`WallFix`,
+applied by the env). A trip to the dock with an uncertain position first fixes both coordinates
+against the two walls nearest the dock, so that it arrives where the dock's guides catch it.
+Every wall run begins with one (the walls round), and a hop to the next lane that heads for a
+room wall close ahead, with the position uncertain, is preceded by one against that wall
+(`HOP_FIX_SIGMA`): the lanes there keep the chassis only a few centimetres off it. So is, past
+that uncertainty, the first lane of a cell that runs beside a wall (`_first_lane_fix`): a robot
+further over than it believes turns its wagon into the wall at the lane's end and pins itself in
+the corner. Faces are the room's walls and the sides of its box furniture. The crawl drives most
+of the way (`APPROACH_SPEED`); one that meets no wall where the map has one says the pose is
+off: the robot re-homes. A robot pinned where it cannot turn at all (backing out did not help)
+goes to the dock, whose way there turns anyway, slowly.
 
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
@@ -88,6 +98,7 @@ swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed s
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -116,6 +127,7 @@ from cye.envs.coverage_cells import (
 )
 from cye.envs.coverage_plan import free_space_of
 from cye.envs.drive import heading_error
+from cye.envs.faces import Face, room_faces
 from cye.envs.navigation import Navigator, PlanningError
 from cye.envs.reach import nozzle_reach
 from cye.envs.swept_belief import SWING_MARGIN, SweptBelief
@@ -162,7 +174,13 @@ PIVOT_DEPTH, PIVOT_MARGIN = 2, 0.0
 #: `WALL_FIX_SIGMA` (m, rad). A bump sooner than the wall can be (`TOUCH_SLACK` m and 3 sigma)
 #: is something else; none by as much past it, and the fix is given up.
 TOUCH_SHARE, TOUCH_ALIGN, TOUCH_REACH = 0.8, math.radians(15.0), 0.8
+#: A face is squared up against only where it reaches this far (m) past both front corners.
+FACE_MARGIN = 0.05
 CRAWL_SPEED, SQUARE_TIME, TOUCH_SLACK = 0.1, 1.0, 0.1
+#: The crawl's way up to `TOUCH_SLACK` and APPROACH_STOP m short of where the map has the wall
+#: is driven at APPROACH_SPEED m/s (a pose further off meets the wall at that speed: the fix
+#: is the wall's, not the odometry's).
+APPROACH_SPEED, APPROACH_STOP = 0.3, 0.05
 #: Past this position uncertainty (m), a hop to the next lane that heads for a room wall close
 #: ahead is preceded by a wall fix against it (`_hop_fix`)
 HOP_FIX_SIGMA = 0.04
@@ -198,6 +216,9 @@ FORCED_TURN_RATE = 0.6
 #: Wall runs (`wall_runs`) keep the robot's centre this far (m) from the wall: the chassis' half
 #: width and 2 cm, which leaves the nozzle 7.5 cm off the wall.
 WALL_OFFSET = ROBOT_HALF_WIDTH + 0.02
+#: and this far from a side of furniture, whose end the chassis' corner passes on its way in
+#: (the follower still settling onto the run): 4.5 cm, the nozzle 10 cm off it
+FURNITURE_OFFSET = ROBOT_HALF_WIDTH + 0.045
 #: and end this far (m, the centre) short of what stands ahead: room for the wagon to swing
 #: round when it turns away
 WALL_END_CLEARANCE = 0.75
@@ -260,6 +281,7 @@ class AreaCoverageController(Controller):
         success_fraction: float = 0.9,
         belief: SweptBelief | None = None,
         walls: tuple[float, float, float, float] | None = None,
+        furniture: Sequence[Face] = (),
     ) -> None:
         super().__init__()
         self.nav = nav
@@ -298,13 +320,18 @@ class AreaCoverageController(Controller):
         self.rehomes = 0
         self.wall_contacts = 0
         self.rezero_requested = False
-        #: the room's walls (x0, y0, x1, y1) it may square up against, and a fix for the env
+        #: the room's walls (x0, y0, x1, y1), and with them the faces it may square up
+        #: against (the walls' and the `furniture` faces), and a fix for the env
         self.walls = walls
+        self.faces: tuple[Face, ...] = (
+            () if walls is None else (*room_faces(walls), *furniture)
+        )
         self.wall_fix: WallFix | None = None
         self.wall_fixes = 0
         self._touch_from: tuple[float, float] = (0.0, 0.0)
         self._touch_since: float | None = None
         self._unpinned_at: list[tuple[float, float]] = []
+        self._turn_bump_at: tuple[float, float] | None = None  # where it last bumped turning
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
         self.current: Any = None
@@ -390,23 +417,33 @@ class AreaCoverageController(Controller):
             return []
         free = free_space_of(grid)
         if kind == "walls":
-            if self.walls is None:
+            if not self.faces:
                 return []
-            return wall_runs(
-                grid,
-                need,
-                self.walls,
-                WALL_OFFSET,
-                region=target_region(self.rect, 0.1),
-                end_clearance=WALL_END_CLEARANCE,
-                extend=self.nozzle_offset,
-                free=free,
-            )
+            wide = 2.0 * (ROBOT_HALF_WIDTH + FACE_MARGIN)  # for both front corners
+            runs: list[Any] = []
+            for faces, offset in (
+                (self.faces[:4], WALL_OFFSET),
+                (self.faces[4:], FURNITURE_OFFSET),
+            ):
+                runs += wall_runs(
+                    grid,
+                    need,
+                    [f for f in faces if f.hi - f.lo >= wide],
+                    offset,
+                    region=target_region(self.rect, 0.1),
+                    end_clearance=WALL_END_CLEARANCE,
+                    extend=self.nozzle_offset,
+                    free=free,
+                )
+            return runs
         if kind in ("edges", "sides"):
             runs = {"region": target_region(self.rect, 0.1), "extend": self.nozzle_offset}
             if kind == "sides":
                 return side_passes(grid, need, self.edge_offsets, free=free, **runs)
-            return edge_passes(
+            islands = side_passes(
+                grid, need, self.edge_offsets[:1], islands_only=True, free=free, **runs
+            )
+            return islands + edge_passes(
                 grid, need, self.edge_offsets, corner_radius=self.corner_radius, free=free, **runs
             )
         x0, y0, x1, y1 = self.rect
@@ -518,12 +555,15 @@ class AreaCoverageController(Controller):
                     self.lanes = list(variant)
                     self.edge_path = None
                     entry, heading = self.lanes[0][0], _heading(*self.lanes[0])
-                elif isinstance(self.current, WallRun):  # its pose fixed against its wall first
+                    fix = self._first_lane_fix(s, self.lanes[0])
+                    self._run(s, [*fix, ("entry", entry, heading), ("sweep",)])
+                    return
+                elif isinstance(self.current, WallRun):  # its pose fixed against its face first
                     self.lanes = []
-                    self.edge_path = self._wall_run_path(self.current, variant)
-                    spot, heading = self.edge_path[0], _heading(*self.edge_path[:2])
-                    fix = [("entry", spot, self.current.outward), ("fix", self.wall_fixes)]
-                    self._run(s, [*fix, ("entry", spot, heading), ("sweep",)])
+                    spot, self.edge_path = self._wall_run_path(self.current, variant)
+                    entry, heading = self.edge_path[0], _heading(*self.edge_path[:2])
+                    fix = [("entry", spot, self.current.face.outward), ("fix", self.wall_fixes)]
+                    self._run(s, [*fix, ("entry", entry, heading), ("sweep",)])
                     return
                 else:
                     self.lanes = []
@@ -822,34 +862,47 @@ class AreaCoverageController(Controller):
                     break
         return np.vstack(out)
 
-    def _wall_run_path(self, run: WallRun, path: np.ndarray) -> np.ndarray:
-        """A wall run's path with its way on and off. It begins at the spot where the robot
-        faces the wall for its fix, `FIX_STANDOFF` m in from the run, at the first of
-        `FIX_SPOTS` (m along the run from its start) with room to turn there, wagon and all
-        (the last of them otherwise), and merges onto the run `FIX_MERGE` m further on. Over
-        its last `FIX_MERGE` m it drifts `FIX_STANDOFF` in again, to where the chassis' corners
-        clear the wall when it turns in place; an edge run's lead-out follows where there is
-        room for one."""
+    def _wall_run_path(self, run: WallRun, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where the robot faces a wall run's face for its fix, and the run's path with its way
+        on and off. The spot is `FIX_STANDOFF` m in from the run, at the first of `FIX_SPOTS`
+        (m along the run from its start, moved in front of the face where the run begins past
+        its end, by the drive's goal tolerance more than `_wall_ahead` asks) with room to turn
+        there, wagon and all (the last of them otherwise). The path begins there and merges
+        onto the run `FIX_MERGE` m further on; from a spot further along than the last of
+        `FIX_SPOTS` (a sofa's side, the run starting past its end) the robot goes back to the
+        run's own start, in the open past the face, merging onto it with an edge run's
+        lead-in. Over its last `FIX_MERGE` m it drifts `FIX_STANDOFF` in again, to where the
+        chassis' corners clear the face when it turns in place; an edge run's lead-out follows
+        where there is room for one."""
         path = np.asarray(path, dtype=float)
         t = path[-1] - path[0]
         length = float(np.hypot(*t))
         t = t / max(length, 1e-9)
-        inward = -np.array([math.cos(run.outward), math.sin(run.outward)])
+        face = run.face
+        inward = face.inward
         along = (path - path[0]) @ t
+        # the chassis squarely in front of the face, where the drive there stops short of it
+        half = ROBOT_HALF_WIDTH + FACE_MARGIN + self.limits.goal_tolerance
+        side = 1 - face.axis  # the coordinate along the face
         for a in FIX_SPOTS:
             spot = path[0] + a * t + FIX_STANDOFF * inward
+            spot[side] = min(max(spot[side], face.lo + half), face.hi - half)
             if (
                 self._clearance_at(*spot) >= FIX_CLEARANCE
                 and self._clearance_at(*(spot - TOW_ROOM * t)) >= FIX_CLEARANCE
             ):
                 break
-        keep = along >= a + FIX_MERGE
+        a = float((spot - path[0]) @ t)
+        past_end = a > FIX_SPOTS[-1] + 1e-9  # fixed on the face, the run begun past its end
+        keep = along >= (0.0 if past_end else a + FIX_MERGE)
         if keep.sum() < 2:
-            return np.vstack([spot[None, :], path[-1:] + FIX_STANDOFF * inward])
+            return spot, np.vstack([spot[None, :], path[-1:] + FIX_STANDOFF * inward])
         path, along = path[keep], along[keep]
         drift = np.clip((along - (length - FIX_MERGE)) / FIX_MERGE, 0.0, 1.0)
         path = path + (FIX_STANDOFF * drift)[:, None] * inward
-        return np.vstack([spot[None, :], self._with_leads(path, lead_in=False)])
+        if past_end:  # merging onto it, the wagon falls in line before the face begins
+            return spot, self._with_leads(path)
+        return spot, np.vstack([spot[None, :], self._with_leads(path, lead_in=False)])
 
     def _escape_path(self, s: Sense) -> np.ndarray | None:
         """A short forward arc out of a tight spot (no room to turn in place): the smallest
@@ -959,7 +1012,7 @@ class AreaCoverageController(Controller):
         """Steps of a wall fix from here (module doc), or none: the heading is still good enough
         (unless `always`), or no room wall stands squarely ahead with nothing on the map before
         it."""
-        if self.walls is None or (
+        if not self.faces or (
             not always and s.heading_sigma <= TOUCH_SHARE * self.rehome_heading
         ):
             return []
@@ -983,32 +1036,58 @@ class AreaCoverageController(Controller):
         passed `HOP_FIX_SIGMA` (the lanes keep the chassis only `lane_margin` minus its
         half-width off a wall), the robot turns to face it and fixes the coordinate across it
         (a lane end fixes the other one)."""
-        if self.walls is None or s.position_sigma <= HOP_FIX_SIGMA:
+        if not self.faces or s.position_sigma <= HOP_FIX_SIGMA:
             return []
         ahead = self._wall_ahead(s.x, s.y, math.atan2(entry[1] - s.y, entry[0] - s.x))
         return [] if ahead is None else [("turn", ahead[0]), ("fix",)]
 
+    def _first_lane_fix(self, s: Sense, lane: np.ndarray) -> list[tuple[Any, ...]]:
+        """Steps of a wall fix at the entry of a cell's first lane, or none: where the lane
+        runs beside a room wall within `TOUCH_REACH` of its entry and the position's
+        uncertainty has passed `HOP_FIX_SIGMA`, the robot faces that wall at the entry and
+        fixes the coordinate across it before it sweeps. The lane keeps the chassis only
+        `lane_margin` minus its half-width off the wall, and the wagon swings towards it at
+        the lane's end: a robot further over than it believes pins itself in the corner."""
+        if not self.faces or s.position_sigma <= HOP_FIX_SIGMA:
+            return []
+        entry = lane[0]
+        along = _heading(*lane)
+        near = [
+            ahead
+            for side in (0.5 * math.pi, -0.5 * math.pi)
+            if (ahead := self._wall_ahead(entry[0], entry[1], along + side)) is not None
+        ]
+        if not near:
+            return []
+        heading = min(near, key=lambda a: a[3])[0]
+        return [("entry", entry, heading), ("fix",)]
+
     def _wall_ahead(
         self, x: float, y: float, direction: float
     ) -> tuple[float, int, float, float] | None:
-        """The room wall squarely ahead of (x, y) looking along `direction` (within
-        `TOUCH_ALIGN` of its normal) whose face the chassis' front is at most `TOUCH_REACH`
-        from: (the heading facing it, the axis across it, its coordinate, that distance), or
-        None."""
-        assert self.walls is not None
+        """The face (a room wall, a side of a sofa) squarely ahead of (x, y) looking along
+        `direction` (within `TOUCH_ALIGN` of its normal), wide enough for both front corners
+        (`FACE_MARGIN` to spare either side), the nearest such one, if the chassis' front is
+        at most `TOUCH_REACH` from it: (the heading facing it, the axis across it, its
+        coordinate, that distance), or None. (What else stands in between the map tells.)"""
         heading = math.remainder(
             round(direction / (0.5 * math.pi)) * 0.5 * math.pi, 2.0 * math.pi
         )
         if abs(heading_error(direction, heading)) > TOUCH_ALIGN:
             return None
-        c, si = round(math.cos(heading)), round(math.sin(heading))
-        x0, y0, x1, y1 = self.walls
-        axis, sign = (0, c) if c else (1, si)
-        face = (x1 if c > 0 else x0) if c else (y1 if si > 0 else y0)
-        reach = sign * (face - (x if axis == 0 else y)) - CHASSIS_FRONT
-        if not 0.0 < reach <= TOUCH_REACH:
-            return None
-        return heading, axis, face, reach
+        best: tuple[float, int, float, float] | None = None
+        for face in self.faces:
+            if abs(heading_error(face.outward, heading)) > 1e-6:
+                continue
+            here, side = (x, y) if face.axis == 0 else (y, x)
+            span = ROBOT_HALF_WIDTH + FACE_MARGIN
+            if not face.lo <= side - span <= side + span <= face.hi:
+                continue
+            sign = round(math.cos(heading)) if face.axis == 0 else round(math.sin(heading))
+            reach = sign * (face.value - here) - CHASSIS_FRONT
+            if reach > 0.0 and (best is None or reach < best[3]):
+                best = (heading, face.axis, face.value, reach)
+        return best if best is not None and best[3] <= TOUCH_REACH else None
 
     def _touch(self, s: Sense) -> tuple[float, float]:
         """Crawl into the wall ahead and push on until squared up against it, then ask the env
@@ -1031,7 +1110,9 @@ class AreaCoverageController(Controller):
                 self.steps.insert(0, back)
                 self._next_step(s)
                 return 0.0, 0.0
-            return CRAWL_SPEED, 0.0
+            # most of the way at APPROACH_SPEED, the rest crawling
+            near = crawled >= reach - TOUCH_SLACK - APPROACH_STOP
+            return (CRAWL_SPEED if near else APPROACH_SPEED), 0.0
         if s.t - self._touch_since < SQUARE_TIME:
             return CRAWL_SPEED, 0.0
         self.wall_fix = WallFix(axis, value, heading, *WALL_FIX_SIGMA)
@@ -1178,6 +1259,12 @@ class AreaCoverageController(Controller):
             # most likely the swinging wagon: nothing ahead to put on the map
             self.skipped.append((round(s.t, 1), "bumps while turning"))
             self._block_entry()
+            last, self._turn_bump_at = self._turn_bump_at, (s.x, s.y)
+            if last is not None and math.hypot(s.x - last[0], s.y - last[1]) < PINNED_SPOT:
+                # again where it bumped turning last: every plan from here turns there, so
+                # first out of the spot (along its track, or ahead where the map has room)
+                self._run(s, [("reverse", BACKOFF_TIME), ("back_out",), ("replan",)])
+                return -BACKOFF_SPEED, 0.0
             after = ("replan",)
         else:
             # it was driving forwards (its speed may read back for a moment after the impact)
@@ -1189,11 +1276,12 @@ class AreaCoverageController(Controller):
             if new:
                 after = ("replan",)
             elif self.phase == "sweep" and self.edge_path is not None:
-                # brushing the wall it follows; a wall run, 2 cm from it after a fix, touches
-                # it only with its pose off (or runs into the wall ahead): to the dock
+                # brushing the wall it follows; a wall run, 2 cm from a room wall after a fix,
+                # touches it only with its pose off (or runs into the wall ahead): to the dock
                 self.wall_contacts += 1
                 wall_run = isinstance(self.current, WallRun)
-                after = ("rehome",) if wall_run and can_home else ("leave",)
+                room_wall = wall_run and self.current.face in self.faces[:4]
+                after = ("rehome",) if room_wall and can_home else ("leave",)
             else:
                 after = ("rehome",) if can_home else ("replan",)
         self._run(s, [("reverse", BACKOFF_TIME), after])
@@ -1293,6 +1381,15 @@ class AreaCoverageController(Controller):
                     # no room where it stands: back out slowly along its track, then go on
                     self._forced += 1
                     self._run(s, [("back_out",), ("replan",)])
+                    return 0.0, 0.0
+                elif self._can_home(s.t):
+                    # pinned where it stands, backing out did not help: every plan from here
+                    # starts with this turn. The way to the dock turns anyway, slowly, and the
+                    # dock puts right the pose that most likely drove it in here
+                    self.skipped.append((round(s.t, 1), "pinned: to the dock"))
+                    self._forced = 0
+                    self._block_entry()
+                    self._go_home(s)
                     return 0.0, 0.0
                 else:
                     self._cannot(s, "no room to turn the wagon round")

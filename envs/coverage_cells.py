@@ -36,6 +36,7 @@ from shapely.geometry import LineString, box
 from shapely.geometry.base import BaseGeometry
 
 from .coverage_plan import free_space_of, line_intervals
+from .faces import Face
 from .occupancy import OccupancyGrid
 
 __all__ = [
@@ -77,13 +78,11 @@ class EdgePass:
 
 @dataclass(frozen=True)
 class WallRun(EdgePass):
-    """A straight run beside a room wall, close enough for the nozzle to reach the band along
-    it, begun with a wall fix against that same wall (`wall_runs`): `axis` is the coordinate
-    across the wall, `face` the wall's coordinate and `outward` the heading facing it."""
+    """A straight run beside a face (a room wall, a side of a sofa), close enough for the
+    nozzle to reach the band along it, begun with a wall fix against that same `face`
+    (`wall_runs`)."""
 
-    axis: int
-    face: float
-    outward: float
+    face: Face
 
 
 @dataclass(frozen=True)
@@ -311,9 +310,13 @@ def side_passes(
     extend: float = 0.39,
     min_side: float = 0.3,
     end_clearance: float = 0.45,
+    island_gap: float = 0.41,
+    islands_only: bool = False,
     free: BaseGeometry | None = None,
 ) -> list[EdgePass]:
-    """Straight runs beside every side of the free floor's boundary, at each of `offsets` (m).
+    """Straight runs beside every side of the free floor's boundary, and of the convex hull
+    of each island of things closer together than `island_gap` (`island_hulls`: a chair and
+    the table's legs beside it), at each of `offsets` (m).
 
     Each side of the (slightly simplified) boundary at least `min_side` long, walls and
     furniture alike, gives a line parallel to it at offset d on the free side, running past the
@@ -323,39 +326,67 @@ def side_passes(
     from it. Of the pieces alongside the side, the stretches whose band (+- `band` / 2) still
     has `need`ed cells are kept, extended by `extend` (the nozzle trails) within the piece.
     Unlike `edge_passes` nothing is rounded off, so a recess or a gap between two pieces of
-    furniture gets its runs as long as the robot fits.
+    furniture gets its runs as long as the robot fits; and the legs of a chair, each too small
+    to have a side, have their hull's (only those with `islands_only`).
     """
     free = free_space_of(grid) if free is None else free
     outline = free.simplify(0.5 * grid.resolution)
+    # each ring with the region it bounds and whether the free floor lies inside it
+    rings = [
+        (ring, poly, True)
+        for poly in ([] if islands_only else shapely.get_parts(outline))
+        for ring in [poly.exterior, *poly.interiors]
+    ]
+    rings += [(hull.exterior, hull, False) for hull in island_hulls(free, island_gap)]
     out: list[EdgePass] = []
     for d in offsets:
         allowed = free.buffer(-(d - 0.005), quad_segs=8)
         if allowed.is_empty:
             continue
-        for poly in shapely.get_parts(outline):
-            for ring in [poly.exterior, *poly.interiors]:
-                xy = np.asarray(ring.coords)
-                for a, b in zip(xy[:-1], xy[1:], strict=True):
-                    length = float(np.hypot(*(b - a)))
-                    if length < min_side:
+        for ring, poly, inside in rings:
+            xy = np.asarray(ring.coords)
+            for a, b in zip(xy[:-1], xy[1:], strict=True):
+                length = float(np.hypot(*(b - a)))
+                if length < min_side:
+                    continue
+                t = (b - a) / length
+                n = np.array([-t[1], t[0]])
+                mid = 0.5 * (a + b)
+                if poly.contains(shapely.Point(*(mid + 0.02 * n))) != inside:
+                    n = -n  # the free side
+                reach = d + 0.6
+                line = LineString([a + d * n - reach * t, b + d * n + reach * t])
+                for piece in _parts(line.intersection(allowed)):
+                    piece = _short_of_ends(piece, line, max(end_clearance - d, 0.0))
+                    if piece is None:
                         continue
-                    t = (b - a) / length
-                    n = np.array([-t[1], t[0]])
-                    mid = 0.5 * (a + b)
-                    if not poly.contains(shapely.Point(*(mid + 0.02 * n))):
-                        n = -n  # the free side
-                    reach = d + 0.6
-                    line = LineString([a + d * n - reach * t, b + d * n + reach * t])
-                    for piece in _parts(line.intersection(allowed)):
-                        piece = _short_of_ends(piece, line, max(end_clearance - d, 0.0))
-                        if piece is None:
-                            continue
-                        if region is not None:
-                            pieces = _parts(piece.intersection(region))
-                        else:
-                            pieces = [piece]
-                        for part in pieces:
-                            out.extend(_side_runs(part, a, t, length, need, grid, band, extend))
+                    if region is not None:
+                        pieces = _parts(piece.intersection(region))
+                    else:
+                        pieces = [piece]
+                    for part in pieces:
+                        out.extend(_side_runs(part, a, t, length, need, grid, band, extend))
+    return out
+
+
+def island_hulls(free: BaseGeometry, gap: float) -> list[BaseGeometry]:
+    """Convex hulls of the islands in the free floor: obstacles standing free of the walls
+    (the holes of `free`), grouped where they stand closer than `gap` (m: the chassis' width,
+    which nothing passes between), for groups of at least two (a chair's legs; one box has
+    its own sides)."""
+    holes = [
+        shapely.Polygon(ring)
+        for poly in shapely.get_parts(free)
+        for ring in poly.interiors
+    ]
+    if len(holes) < 2:
+        return []
+    grown = shapely.get_parts(shapely.union_all([h.buffer(0.5 * gap) for h in holes]))
+    out = []
+    for group in grown:
+        members = [h for h in holes if group.contains(h.representative_point())]
+        if len(members) >= 2:
+            out.append(shapely.union_all(members).convex_hull)
     return out
 
 
@@ -402,7 +433,7 @@ def _side_runs(
 def wall_runs(
     grid: OccupancyGrid,
     need: np.ndarray,
-    walls: Sequence[float],
+    faces: Sequence[Face],
     offset: float,
     *,
     region: BaseGeometry | None = None,
@@ -412,47 +443,37 @@ def wall_runs(
     min_run: float = 0.5,
     free: BaseGeometry | None = None,
 ) -> list[WallRun]:
-    """Straight runs `offset` m off each of the room's `walls` (x0, y0, x1, y1), where the
+    """Straight runs `offset` m off each of `faces` (the room's walls, `room_faces`, and the
+    sides of its box furniture, `furniture_faces`; off the face's edge on the map), where the
     robot's centre keeps that far from everything on the map, cut back where something stands
-    ahead so the centre keeps `end_clearance` from it (as `side_passes`). Of each, the
-    stretches at least `min_run` long where the band between it and the wall (the cells `band`
-    m off the wall) still has `need`ed cells the nozzle can get to (`extend` m in from the
-    piece's ends: it trails) are kept, extended by `extend` within the piece.
+    ahead so the centre keeps `end_clearance` from it (as `side_passes`); past a face's ends
+    the run goes on as far as the floor lets it, for the trailing nozzle. Of each, the
+    stretches at least `min_run` long where the band between it and the face (the cells
+    `band` m off it, alongside it) still has `need`ed cells the nozzle can get to (`extend` m
+    in from the piece's ends: it trails) are kept, extended by `extend` within the piece.
 
-    The run keeps only a couple of centimetres between chassis and wall, which the pose after a
-    wall fix allows (the across-wall coordinate and the heading to about a centimetre and a
+    The run keeps only a couple of centimetres between chassis and face, which the pose after
+    a wall fix allows (the across-face coordinate and the heading to about a centimetre and a
     tenth of a degree, bench/coverage.py) and no other pose does: the controller fixes its pose
-    against the wall first. Walls that are not four finite numbers with x0 < x1 and y0 < y1, or
-    an offset that is not positive, raise ValueError."""
-    try:
-        corners = np.asarray(walls, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        corners = np.full(1, np.nan)
-    if corners.shape != (4,) or not np.all(np.isfinite(corners)) or not (
-        corners[0] < corners[2] and corners[1] < corners[3]
-    ):
-        raise ValueError(
-            "walls must be four finite numbers (x0, y0, x1, y1) with x0 < x1 and y0 < y1, "
-            f"got {walls!r}"
-        )
+    against the face first. An offset that is not positive raises ValueError."""
     if not (math.isfinite(offset) and offset > 0):
         raise ValueError(f"offset must be a finite number > 0, got {offset}")
-    x0, y0, x1, y1 = (float(v) for v in corners)
     free = free_space_of(grid) if free is None else free
     allowed = free.buffer(-(offset - 0.005), quad_segs=8)
     if allowed.is_empty:
         return []
-    sides = (  # (across axis, face, inward normal, a, b): each wall's line at the offset
-        (1, y0, (0.0, 1.0), (x0, y0 + offset), (x1, y0 + offset)),
-        (0, x1, (-1.0, 0.0), (x1 - offset, y0), (x1 - offset, y1)),
-        (1, y1, (0.0, -1.0), (x1, y1 - offset), (x0, y1 - offset)),
-        (0, x0, (1.0, 0.0), (x0 + offset, y1), (x0 + offset, y0)),
-    )
     out: list[WallRun] = []
-    for axis, face, inward, a, b in sides:
-        n = np.asarray(inward)
-        outward = math.atan2(-n[1], -n[0])
-        line = LineString([a, b])
+    for face in faces:
+        n = face.inward
+        along = np.array([1.0, 0.0]) if face.axis == 1 else np.array([0.0, 1.0])
+        reach = offset + 0.6  # past the face's ends, as far as the floor lets it
+        # from the face's edge on the map: a face off the grid's lines lies up to a cell
+        # further out there (a cell is occupied if any of it is)
+        k = (face.value - grid.origin[face.axis]) / grid.resolution
+        k = math.floor(k + 1e-6) if n[face.axis] < 0 else math.ceil(k - 1e-6)
+        base = np.zeros(2)
+        base[face.axis] = grid.origin[face.axis] + k * grid.resolution + offset * n[face.axis]
+        line = LineString([base + (face.lo - reach) * along, base + (face.hi + reach) * along])
         for piece in _parts(line.intersection(allowed)):
             piece = _short_of_ends(piece, line, max(end_clearance - offset, 0.0))
             if piece is None:
@@ -464,15 +485,17 @@ def wall_runs(
                 s = np.linspace(0.0, part.length, max(2, int(math.ceil(part.length / SAMPLE)) + 1))
                 pts = shapely.get_coordinates(shapely.line_interpolate_point(part, s))
                 # the nozzle trails `extend` behind: it sweeps the band only that far in from
-                # the piece's ends, whichever way the run is driven
-                flags = (s >= extend) & (s <= part.length - extend)
+                # the piece's ends, whichever way the run is driven; and only the band
+                # alongside the face is its own
+                beside = (pts @ along >= face.lo) & (pts @ along <= face.hi)
+                flags = (s >= extend) & (s <= part.length - extend) & beside
                 wanted = np.zeros(len(s), dtype=bool)
                 for off in band:
                     wanted |= _needed(need, grid, pts - (offset - off) * n)
                 for lo, hi in _runs(flags & wanted, s, MERGE_GAP, min_run):
                     a, b = max(lo - extend, 0.0), min(hi + extend, part.length)
                     path = _substring(part, a, b, False)
-                    out.append(WallRun(path, axis=axis, face=face, outward=outward))
+                    out.append(WallRun(path, face=face))
     return out
 
 

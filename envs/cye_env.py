@@ -37,6 +37,7 @@ from cye.envs.controllers import (
 )
 from cye.envs.coverage_grid import CoverageGrid
 from cye.envs.drive import DiffDrive, heading_error, max_turn_rate
+from cye.envs.faces import furniture_faces
 from cye.envs.human_viewer import HumanViewer, require_display
 from cye.envs.navigation import Navigator
 from cye.envs.occupancy import OccupancyGrid
@@ -482,6 +483,7 @@ class CyeEnv(gym.Env):
                 rehome_heading=self.rehome_heading,
                 belief=self._resumed_belief(p),
                 walls=(0.0, 0.0, *self.world.room.size) if self.wall_fixes_enabled else None,
+                furniture=furniture_faces(self.world.room.furniture, W.ROBOT_HEIGHT),
             )
         else:
             assert isinstance(p, Move | Turn)

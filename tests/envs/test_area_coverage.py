@@ -343,6 +343,22 @@ def test_a_corner_clipped_driving_straight_goes_on_the_map_though_the_impact_spi
     assert ctrl.skipped[-1][1] == "bumps while turning"
 
 
+
+def test_a_second_bump_turning_where_the_first_came_backs_the_robot_out_of_the_spot(empty_room):
+    from dataclasses import replace
+
+    ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
+    bumped = replace(sense, bumped=True)
+    ctrl.phase, ctrl.step = "turn", ("turn", 0.0)
+    ctrl._bumped(bumped)
+    assert ctrl.steps == [("replan",)]  # the first: back off a little, plan again
+    ctrl.phase, ctrl.step = "turn", ("turn", 0.0)
+    ctrl._bumped(replace(bumped, x=3.1))  # again, a few centimetres on
+    assert ctrl.steps == [("back_out",), ("replan",)]  # out of the spot before it turns again
+    ctrl.phase, ctrl.step = "turn", ("turn", 0.0)
+    ctrl._bumped(replace(bumped, x=4.0, y=3.5))  # a fresh spot: a little back-off again
+    assert ctrl.steps == [("replan",)]
+
 def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_is_left(
     empty_room,
 ):

@@ -9,12 +9,15 @@ from cye.envs.coverage_cells import (
     Cell,
     EdgePass,
     edge_passes,
+    island_hulls,
     lane_cells,
     order_passes,
     side_passes,
     still_needed,
     wall_runs,
 )
+from cye.envs.coverage_plan import free_space_of
+from cye.envs.faces import Face, room_faces
 from cye.envs.occupancy import OccupancyGrid
 
 RES = 0.05
@@ -109,41 +112,64 @@ def test_side_runs_are_straight_beside_every_wall_and_stop_short_of_what_stands_
 
 def test_wall_runs_keep_close_beside_each_room_wall_and_stop_short_of_what_stands_ahead():
     # the border cells are the walls here: their faces are 5 cm in
-    walls, offset = (0.05, 0.05, 5.95, 4.95), 0.225
+    walls, offset = room_faces((0.05, 0.05, 5.95, 4.95)), 0.225
     grid = room(boxes=[(4.5, 0.05, 5.0, 0.6)])  # a box against the south wall
     runs = wall_runs(grid, ~grid.occupied, walls, offset, end_clearance=0.75)
-    south = [r for r in runs if r.axis == 1 and r.face == 0.05]
+    south = [r for r in runs if r.face == walls[0]]
     assert south and all(np.allclose(r.path[:, 1], 0.05 + offset) for r in south)
-    assert all(r.outward == pytest.approx(-np.pi / 2) for r in south)  # facing the wall
+    assert all(r.face.outward == pytest.approx(-np.pi / 2) for r in south)  # facing the wall
     for r in south:  # the centre keeps 0.75 m from the west wall and the box ahead
         xs = r.path[:, 0]
         assert xs.min() >= 0.05 + 0.75 - 0.01 and xs.max() <= 4.5 - 0.75 + 0.01  # (the map)
         assert np.ptp(xs) > 2.0
-    for axis, face in ((0, 0.05), (0, 5.95), (1, 4.95)):  # one run along each other wall
-        (r,) = [r for r in runs if r.axis == axis and r.face == pytest.approx(face)]
-        across = r.path[:, 1 - axis]
-        assert np.allclose(np.abs(r.path[:, axis] - face), offset)
+    for wall in walls[1:]:  # one run along each other wall
+        (r,) = [r for r in runs if r.face == wall]
+        across = r.path[:, 1 - wall.axis]
+        assert np.allclose(np.abs(r.path[:, wall.axis] - wall.value), offset)
         assert np.ptp(across) > 2.5  # most of the wall's length
     # the band along the walls swept already: no wall runs
     need = ~grid.occupied & (grid.clearance() > 0.3)
     assert wall_runs(grid, need, walls, offset) == []
 
 
-@pytest.mark.parametrize(
-    "walls, offset, message",
-    [
-        ((0.05, 0.05, 5.95), 0.225, r"walls must be four finite numbers .* got \(0.05, 0.05"),
-        ((0.05, np.nan, 5.95, 4.95), 0.225, r"walls must be four finite numbers"),
-        (("a", 0.05, 5.95, 4.95), 0.225, r"walls must be four finite numbers"),
-        ((5.95, 0.05, 0.05, 4.95), 0.225, r"with x0 < x1 and y0 < y1, got \(5.95"),
-        ((0.05, 0.05, 5.95, 4.95), 0.0, r"offset must be a finite number > 0, got 0.0"),
-        ((0.05, 0.05, 5.95, 4.95), np.inf, r"offset must be a finite number > 0"),
-    ],
-)
-def test_wall_runs_refuse_bad_walls_or_offset(walls, offset, message):
+@pytest.mark.parametrize("offset", [0.0, -0.1, np.inf, np.nan])
+def test_wall_runs_refuse_an_offset_that_is_not_positive(offset):
     grid = room()
-    with pytest.raises(ValueError, match=message):
-        wall_runs(grid, ~grid.occupied, walls, offset)
+    with pytest.raises(ValueError, match="offset must be a finite number > 0"):
+        wall_runs(grid, ~grid.occupied, room_faces((0.05, 0.05, 5.95, 4.95)), offset)
+
+
+def test_a_run_beside_a_sofa_goes_past_its_ends_for_the_nozzle_and_keeps_off_its_edge_on_the_map():
+    # a sofa whose front (y = 3.62) lies off the grid's lines: the map has it from y = 3.60
+    grid = room(boxes=[(2.0, 3.6, 4.0, 4.5)])
+    front = Face(1, 3.62, 2.0, 4.0, np.pi / 2)
+    need = ~grid.occupied & (grid.clearance() < 0.25)  # the bands along everything
+    (run,) = wall_runs(grid, need, [front], 0.225, extend=0.39)
+    assert run.face == front
+    assert np.allclose(run.path[:, 1], 3.60 - 0.225)  # from the map's edge: it fits there
+    xs = run.path[:, 0]
+    assert xs.min() <= 2.0 - 0.3 and xs.max() >= 4.0 + 0.3  # the nozzle trails to both ends
+    # only the band alongside the face is the run's: swept there, no run
+    beside = np.zeros_like(need)
+    beside[:, int(2.0 / RES) : int(4.0 / RES)] = True
+    assert wall_runs(grid, need & ~beside, [front], 0.225) == []
+
+
+def test_a_chair_and_the_table_legs_by_it_are_one_island_whose_hull_gets_side_runs():
+    legs = [(x, y, x + 0.05, y + 0.05) for x in (2.35, 2.75, 3.05) for y in (2.1, 2.5)]
+    grid = room(boxes=[*legs, (4.5, 1.0, 4.9, 1.4)])  # and a lone box, which has its own sides
+    (hull,) = island_hulls(free_space_of(grid), 0.41)
+    assert hull.bounds == pytest.approx((2.35, 2.1, 3.1, 2.55))
+    need = ~grid.occupied & (grid.clearance() < 0.3)
+
+    def beside_chair(runs):
+        return [r for r in runs if shapely.Polygon(hull).distance(LineString(r.path)) < 0.35]
+
+    runs = beside_chair(side_passes(grid, need, [0.28]))
+    assert len(runs) >= 3  # beside the legs, each too small to have a side of its own
+    for r in runs:  # straight, 0.28 m off the hull
+        assert shapely.Polygon(hull).distance(LineString(r.path)) == pytest.approx(0.28, abs=0.03)
+    assert beside_chair(side_passes(grid, need, [0.28], island_gap=0.0)) == []
 
 
 def test_side_runs_reach_a_recess_that_rounded_edge_runs_leave_out():

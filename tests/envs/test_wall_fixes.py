@@ -142,7 +142,7 @@ def _wall_round(start):
 def test_a_wall_run_begins_with_a_fix_against_its_wall_and_sweeps_the_band_along_it():
     env, ctrl = _wall_round((3.0, 0.8, -math.pi / 2))
     run = ctrl.current
-    assert (run.axis, run.face) == (1, 0.0)  # the nearest: along the south wall
+    assert (run.face.axis, run.face.value) == (1, 0.0)  # the nearest: along the south wall
     assert ("fix", 0) in ctrl.steps  # its fix comes before it, and it needs one
     for _ in range(int(90.0 / env.decision_period)):
         env.step(Continue())
@@ -191,4 +191,100 @@ def test_an_uncertain_hop_to_the_next_lane_towards_a_wall_close_ahead_fixes_agai
     assert ctrl._hop_fix(replace(s, position_sigma=0.01), north) == []  # sure enough of itself
     south = np.array([3.0, 4.235])  # hopping away from the wall: nothing to fix against
     assert ctrl._hop_fix(replace(s, position_sigma=0.1), south) == []
+    env.close()
+
+
+def test_the_first_lane_of_a_cell_beside_a_wall_begins_with_a_fix_when_the_position_is_uncertain():
+    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
+    env.reset(seed=0, options={"start": (3.0, 3.0, 0.0)})
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    s = env._sense(False)
+    top = np.array([[4.5, 4.6], [1.0, 4.6]])  # a lane westwards, 0.4 m off the north wall
+    (entry, at, heading), fix = ctrl._first_lane_fix(replace(s, position_sigma=0.1), top)
+    assert (entry, fix) == ("entry", ("fix",))
+    assert np.array_equal(at, top[0]) and heading == pytest.approx(math.pi / 2)  # faces the wall
+    assert ctrl._first_lane_fix(replace(s, position_sigma=0.01), top) == []  # sure of itself
+    middle = np.array([[4.5, 2.5], [1.0, 2.5]])  # no wall within reach across the lane
+    assert ctrl._first_lane_fix(replace(s, position_sigma=0.1), middle) == []
+    env.close()
+
+
+def _living_room(start):
+    env = gym.make("cye/Interactive-v0", room="living_room").unwrapped
+    env.reset(seed=0, options={"start": start})
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    return env, env._controller
+
+
+def test_the_sofa_is_a_face_to_fix_against_where_the_chassis_is_squarely_in_front_of_it():
+    env, ctrl = _living_room((3.0, 3.6, math.pi / 2))
+    heading, axis, value, reach = ctrl._wall_ahead(3.0, 3.6, math.pi / 2)
+    assert (heading, axis, value) == (pytest.approx(math.pi / 2), 1, pytest.approx(4.05))
+    assert reach == pytest.approx(4.05 - 3.6 - 0.125)  # the sofa, not the wall behind it
+    assert ctrl._wall_ahead(2.1, 3.6, math.pi / 2) is None  # a corner past the sofa's end
+    assert ctrl._wall_ahead(3.0, 3.0, math.pi / 2) is None  # too far to crawl
+    env.close()
+
+
+def test_a_run_beside_the_sofa_fixes_against_it_and_sweeps_the_band_along_its_front():
+    from cye.envs.area_coverage import ROUNDS
+    from cye.types import Vacuum
+
+    env, ctrl = _living_room((3.0, 3.3, 0.0))
+    env.step(Vacuum(on=True))
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    ctrl.round = ROUNDS.index("walls")  # the lanes done: the runs beside the faces, from here
+    ctrl._replan(env._sense(False))
+    run = ctrl.current
+    assert (run.face.axis, run.face.value) == (1, pytest.approx(4.05))  # the sofa's front
+    spot = ctrl.steps[0][1]  # where it faces the sofa for the fix: squarely in front of it
+    assert 2.0 + 0.35 <= spot[0] <= 4.0 - 0.35  # with the drive's tolerance to spare
+    xs = ctrl.edge_path[:, 0]
+    assert xs.min() < 2.0 and xs.max() > 4.0  # the run itself goes past both ends
+    for _ in range(int(90.0 / env.decision_period)):
+        env.step(Continue())
+        if ctrl.current is not run:
+            break
+    assert ctrl.current is not run and env.wall_fixes >= 1
+    assert not any(why == "no wall fix for a wall run" for _, why in ctrl.skipped)
+    # the grid row 10-15 cm off the sofa, which lanes and edge runs never reach, is swept
+    row = env.coverage.cleaned[int(3.90 / 0.05), int(2.2 / 0.05) : int(3.8 / 0.05)]
+    assert row.mean() > 0.8
+    env.close()
+
+
+def test_the_crawl_into_a_wall_drives_most_of_the_way_and_crawls_the_last_of_it():
+    from cye.envs.area_coverage import APPROACH_SPEED, CRAWL_SPEED, TOUCH_SLACK
+
+    env, ctrl, s = _facing_the_east_wall()
+    reach = 0.45
+    ctrl.phase, ctrl.step = "touch", ("touch", 0.0, 0, 5.875, reach)
+    ctrl._touch_since = None
+    ctrl._touch_from = (s.x, s.y)  # just set off
+    assert ctrl._touch(replace(s, bumped=False)) == (APPROACH_SPEED, 0.0)
+    ctrl._touch_from = (s.x - (reach - TOUCH_SLACK), s.y)  # where the wall can first be
+    assert ctrl._touch(replace(s, bumped=False)) == (CRAWL_SPEED, 0.0)
+    env.close()
+
+
+def test_a_robot_pinned_where_it_cannot_turn_goes_to_the_dock_instead_of_replanning_in_place():
+    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
+    env.reset(seed=0, options={"start": (3.0, 2.5, 0.0)})
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    ctrl = env._controller
+    s = env._sense(False)
+    # no way round, no spot along the heading, no multi-point turn, no marks to forget, and
+    # it has backed out as often as it may
+    ctrl._way_round = lambda *a: None
+    ctrl._reposition = lambda *a: None
+    ctrl._multi_point_turn = lambda *a: None
+    ctrl._forget_pinning_marks = lambda *a: False
+    ctrl._forced = 2
+    replans = ctrl.replans
+    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", math.pi / 2), 0.0
+    ctrl._turn(s)
+    assert ctrl.skipped[-1][1] == "pinned: to the dock"
+    assert ctrl._homing and ("docked",) in ctrl.steps and ctrl.replans == replans
     env.close()
