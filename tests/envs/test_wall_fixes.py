@@ -47,6 +47,14 @@ def _facing_the_east_wall(obstacles=()):
     return env, ctrl, s
 
 
+def _covering_empty_room(start):
+    """AreaCoverage of the whole empty room just begun, the robot at `start` (x, y, theta)."""
+    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
+    env.reset(seed=0, options={"start": start})
+    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
+    return env, env._controller, env._sense(False)
+
+
 def _until_fixed_or(env, seconds):
     for _ in range(int(seconds / env.decision_period)):
         env.step(Continue())
@@ -125,11 +133,11 @@ def test_wall_fixes_are_on_by_default_and_can_be_switched_off(empty_room):
     env.close()
 
 
-def _wall_round(start):
+def _wall_round(start, room="empty_room"):
     from cye.envs.area_coverage import ROUNDS
     from cye.types import Vacuum
 
-    env = gym.make("cye/Interactive-v0", room="empty_room", wall_fixes=True).unwrapped
+    env = gym.make("cye/Interactive-v0", room=room, wall_fixes=True).unwrapped
     env.reset(seed=0, options={"start": start})
     env.step(Vacuum(on=True))
     env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
@@ -139,17 +147,23 @@ def _wall_round(start):
     return env, ctrl
 
 
-def test_a_wall_run_begins_with_a_fix_against_its_wall_and_sweeps_the_band_along_it():
-    env, ctrl = _wall_round((3.0, 0.8, -math.pi / 2))
+def _drive_the_run(env, ctrl):
+    """Drive the current wall run (at most 90 s): it is left, and its fix was made."""
     run = ctrl.current
-    assert (run.face.axis, run.face.value) == (1, 0.0)  # the nearest: along the south wall
-    assert ("fix", 0) in ctrl.steps  # its fix comes before it, and it needs one
     for _ in range(int(90.0 / env.decision_period)):
         env.step(Continue())
         if ctrl.current is not run:
             break
     assert ctrl.current is not run and env.wall_fixes >= 1
     assert not any(why == "no wall fix for a wall run" for _, why in ctrl.skipped)
+
+
+def test_a_wall_run_begins_with_a_fix_against_its_wall_and_sweeps_the_band_along_it():
+    env, ctrl = _wall_round((3.0, 0.8, -math.pi / 2))
+    run = ctrl.current
+    assert (run.face.axis, run.face.value) == (1, 0.0)  # the nearest: along the south wall
+    assert ("fix", 0) in ctrl.steps  # its fix comes before it, and it needs one
+    _drive_the_run(env, ctrl)
     # the grid row 10-15 cm off the wall, which lanes and edge runs never reach, is swept
     row = env.coverage.cleaned[2, int(1.5 / 0.05) : int(4.5 / 0.05)]
     assert row.mean() > 0.8
@@ -178,11 +192,7 @@ def test_a_crawl_that_finds_no_wall_where_the_map_has_one_sends_the_robot_home()
 
 
 def test_an_uncertain_hop_to_the_next_lane_towards_a_wall_close_ahead_fixes_against_it_first():
-    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
-    env.reset(seed=0, options={"start": (3.0, 4.4, 0.0)})  # a lane end, 0.6 m from the north wall
-    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
-    ctrl = env._controller
-    s = env._sense(False)
+    env, ctrl, s = _covering_empty_room((3.0, 4.4, 0.0))  # a lane end, 0.6 m from the north wall
     north = np.array([3.0, 4.565])  # the next lane: a hop north
     assert ctrl._hop_fix(replace(s, position_sigma=0.1), north) == [
         ("turn", pytest.approx(math.pi / 2)),
@@ -195,11 +205,7 @@ def test_an_uncertain_hop_to_the_next_lane_towards_a_wall_close_ahead_fixes_agai
 
 
 def test_the_first_lane_of_a_cell_beside_a_wall_begins_with_a_fix_when_the_position_is_uncertain():
-    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
-    env.reset(seed=0, options={"start": (3.0, 3.0, 0.0)})
-    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
-    ctrl = env._controller
-    s = env._sense(False)
+    env, ctrl, s = _covering_empty_room((3.0, 3.0, 0.0))
     top = np.array([[4.5, 4.6], [1.0, 4.6]])  # a lane westwards, 0.4 m off the north wall
     (entry, at, heading), fix = ctrl._first_lane_fix(replace(s, position_sigma=0.1), top)
     assert (entry, fix) == ("entry", ("fix",))
@@ -228,27 +234,14 @@ def test_the_sofa_is_a_face_to_fix_against_where_the_chassis_is_squarely_in_fron
 
 
 def test_a_run_beside_the_sofa_fixes_against_it_and_sweeps_the_band_along_its_front():
-    from cye.envs.area_coverage import ROUNDS
-    from cye.types import Vacuum
-
-    env, ctrl = _living_room((3.0, 3.3, 0.0))
-    env.step(Vacuum(on=True))
-    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
-    ctrl = env._controller
-    ctrl.round = ROUNDS.index("walls")  # the lanes done: the runs beside the faces, from here
-    ctrl._replan(env._sense(False))
+    env, ctrl = _wall_round((3.0, 3.3, 0.0), room="living_room")
     run = ctrl.current
     assert (run.face.axis, run.face.value) == (1, pytest.approx(4.05))  # the sofa's front
     spot = ctrl.steps[0][1]  # where it faces the sofa for the fix: squarely in front of it
     assert 2.0 + 0.35 <= spot[0] <= 4.0 - 0.35  # with the drive's tolerance to spare
     xs = ctrl.edge_path[:, 0]
     assert xs.min() < 2.0 and xs.max() > 4.0  # the run itself goes past both ends
-    for _ in range(int(90.0 / env.decision_period)):
-        env.step(Continue())
-        if ctrl.current is not run:
-            break
-    assert ctrl.current is not run and env.wall_fixes >= 1
-    assert not any(why == "no wall fix for a wall run" for _, why in ctrl.skipped)
+    _drive_the_run(env, ctrl)
     # the grid row 10-15 cm off the sofa, which lanes and edge runs never reach, is swept
     row = env.coverage.cleaned[int(3.90 / 0.05), int(2.2 / 0.05) : int(3.8 / 0.05)]
     assert row.mean() > 0.8
@@ -270,11 +263,7 @@ def test_the_crawl_into_a_wall_drives_most_of_the_way_and_crawls_the_last_of_it(
 
 
 def test_a_robot_pinned_where_it_cannot_turn_goes_to_the_dock_instead_of_replanning_in_place():
-    env = gym.make("cye/Interactive-v0", room="empty_room").unwrapped
-    env.reset(seed=0, options={"start": (3.0, 2.5, 0.0)})
-    env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
-    ctrl = env._controller
-    s = env._sense(False)
+    env, ctrl, s = _covering_empty_room((3.0, 2.5, 0.0))
     # no way round, no spot along the heading, no multi-point turn, no marks to forget, and
     # it has backed out as often as it may
     ctrl._way_round = lambda *a: None
