@@ -323,9 +323,9 @@ class AreaCoverageController(Controller):
         #: the room's walls (x0, y0, x1, y1), and with them the faces it may square up
         #: against (the walls' and the `furniture` faces), and a fix for the env
         self.walls = walls
-        self.faces: tuple[Face, ...] = (
-            () if walls is None else (*room_faces(walls), *furniture)
-        )
+        self.wall_faces: tuple[Face, ...] = () if walls is None else room_faces(walls)
+        self.furniture_faces: tuple[Face, ...] = () if walls is None else tuple(furniture)
+        self.faces = (*self.wall_faces, *self.furniture_faces)
         self.wall_fix: WallFix | None = None
         self.wall_fixes = 0
         self._touch_from: tuple[float, float] = (0.0, 0.0)
@@ -419,11 +419,11 @@ class AreaCoverageController(Controller):
         if kind == "walls":
             if not self.faces:
                 return []
-            wide = 2.0 * (ROBOT_HALF_WIDTH + FACE_MARGIN)  # for both front corners
+            wide = 2.0 * self._fix_half_span  # a fix spot in front of it
             runs: list[Any] = []
             for faces, offset in (
-                (self.faces[:4], WALL_OFFSET),
-                (self.faces[4:], FURNITURE_OFFSET),
+                (self.wall_faces, WALL_OFFSET),
+                (self.furniture_faces, FURNITURE_OFFSET),
             ):
                 runs += wall_runs(
                     grid,
@@ -881,8 +881,7 @@ class AreaCoverageController(Controller):
         face = run.face
         inward = face.inward
         along = (path - path[0]) @ t
-        # the chassis squarely in front of the face, where the drive there stops short of it
-        half = ROBOT_HALF_WIDTH + FACE_MARGIN + self.limits.goal_tolerance
+        half = self._fix_half_span
         side = 1 - face.axis  # the coordinate along the face
         for a in FIX_SPOTS:
             spot = path[0] + a * t + FIX_STANDOFF * inward
@@ -903,6 +902,12 @@ class AreaCoverageController(Controller):
         if past_end:  # merging onto it, the wagon falls in line before the face begins
             return spot, self._with_leads(path)
         return spot, np.vstack([spot[None, :], self._with_leads(path, lead_in=False)])
+
+    @property
+    def _fix_half_span(self) -> float:
+        """How far (m) along a face a fix spot keeps from its ends: the chassis' half-width,
+        `FACE_MARGIN`, and the drive's goal tolerance (the drive there may stop short)."""
+        return ROBOT_HALF_WIDTH + FACE_MARGIN + self.limits.goal_tolerance
 
     def _escape_path(self, s: Sense) -> np.ndarray | None:
         """A short forward arc out of a tight spot (no room to turn in place): the smallest
@@ -1280,7 +1285,7 @@ class AreaCoverageController(Controller):
                 # touches it only with its pose off (or runs into the wall ahead): to the dock
                 self.wall_contacts += 1
                 wall_run = isinstance(self.current, WallRun)
-                room_wall = wall_run and self.current.face in self.faces[:4]
+                room_wall = wall_run and self.current.face in self.wall_faces
                 after = ("rehome",) if room_wall and can_home else ("leave",)
             else:
                 after = ("rehome",) if can_home else ("replan",)

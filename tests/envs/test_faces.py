@@ -69,6 +69,6 @@ def test_coverage_in_the_living_room_may_square_up_against_the_sofa():
     env.reset(seed=0)
     env.step(AreaCoverage(0.0, 0.0, 6.0, 5.0))
     sofa_front = Face(1, pytest.approx(4.05), pytest.approx(2.0), pytest.approx(4.0), math.pi / 2)
-    assert sofa_front in env._controller.faces
-    assert env._controller.faces[:4] == room_faces((0.0, 0.0, 6.0, 5.0))
+    assert sofa_front in env._controller.furniture_faces
+    assert env._controller.wall_faces == room_faces((0.0, 0.0, 6.0, 5.0))
     env.close()
