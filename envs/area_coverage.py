@@ -1015,8 +1015,8 @@ class AreaCoverageController(Controller):
     # ------------------------------------------------------------------ wall fixes
     def _wall_touch(self, s: Sense, always: bool = False) -> list[tuple[Any, ...]]:
         """Steps of a wall fix from here (module doc), or none: the heading is still good enough
-        (unless `always`), or no room wall stands squarely ahead with nothing on the map before
-        it."""
+        (unless `always`), or no face (a room wall, a side of furniture) stands squarely ahead
+        with nothing on the map before it."""
         if not self.faces or (
             not always and s.heading_sigma <= TOUCH_SHARE * self.rehome_heading
         ):
@@ -1037,7 +1037,7 @@ class AreaCoverageController(Controller):
 
     def _hop_fix(self, s: Sense, entry: np.ndarray) -> list[tuple[Any, ...]]:
         """Steps of a wall fix before the hop to the next lane, or none: where the hop heads
-        squarely for a room wall within `TOUCH_REACH` and the position's uncertainty has
+        squarely for a face within `TOUCH_REACH` (`_wall_ahead`) and the position's uncertainty has
         passed `HOP_FIX_SIGMA` (the lanes keep the chassis only `lane_margin` minus its
         half-width off a wall), the robot turns to face it and fixes the coordinate across it
         (a lane end fixes the other one)."""
@@ -1048,7 +1048,7 @@ class AreaCoverageController(Controller):
 
     def _first_lane_fix(self, s: Sense, lane: np.ndarray) -> list[tuple[Any, ...]]:
         """Steps of a wall fix at the entry of a cell's first lane, or none: where the lane
-        runs beside a room wall within `TOUCH_REACH` of its entry and the position's
+        runs beside a face (`_wall_ahead`) within `TOUCH_REACH` of its entry and the position's
         uncertainty has passed `HOP_FIX_SIGMA`, the robot faces that wall at the entry and
         fixes the coordinate across it before it sweeps. The lane keeps the chassis only
         `lane_margin` minus its half-width off the wall, and the wagon swings towards it at

@@ -26,7 +26,7 @@ Shapely does the geometry; the grid is the robot's map (`OccupancyGrid`).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -356,16 +356,8 @@ def side_passes(
                     n = -n  # the free side
                 reach = d + 0.6
                 line = LineString([a + d * n - reach * t, b + d * n + reach * t])
-                for piece in _parts(line.intersection(allowed)):
-                    piece = _short_of_ends(piece, line, max(end_clearance - d, 0.0))
-                    if piece is None:
-                        continue
-                    if region is not None:
-                        pieces = _parts(piece.intersection(region))
-                    else:
-                        pieces = [piece]
-                    for part in pieces:
-                        out.extend(_side_runs(part, a, t, length, need, grid, band, extend))
+                for part in _clipped(line, allowed, max(end_clearance - d, 0.0), region):
+                    out.extend(_side_runs(part, a, t, length, need, grid, band, extend))
     return out
 
 
@@ -388,6 +380,17 @@ def island_hulls(free: BaseGeometry, gap: float) -> list[BaseGeometry]:
         if len(members) >= 2:
             out.append(shapely.union_all(members).convex_hull)
     return out
+
+
+def _clipped(
+    line: LineString, allowed: BaseGeometry, gap: float, region: BaseGeometry | None
+) -> Iterator[LineString]:
+    """The pieces of a straight run's `line` where the robot's centre may be (`allowed`), each
+    cut back by `gap` where something stopped it (`_short_of_ends`), within `region`."""
+    for piece in _parts(line.intersection(allowed)):
+        piece = _short_of_ends(piece, line, gap)
+        if piece is not None:
+            yield from ([piece] if region is None else _parts(piece.intersection(region)))
 
 
 def _short_of_ends(piece: LineString, line: LineString, gap: float) -> LineString | None:
@@ -474,28 +477,23 @@ def wall_runs(
         base = np.zeros(2)
         base[face.axis] = grid.origin[face.axis] + k * grid.resolution + offset * n[face.axis]
         line = LineString([base + (face.lo - reach) * along, base + (face.hi + reach) * along])
-        for piece in _parts(line.intersection(allowed)):
-            piece = _short_of_ends(piece, line, max(end_clearance - offset, 0.0))
-            if piece is None:
+        for part in _clipped(line, allowed, max(end_clearance - offset, 0.0), region):
+            if part.length < MIN_RUN:
                 continue
-            parts = [piece] if region is None else _parts(piece.intersection(region))
-            for part in parts:
-                if part.length < MIN_RUN:
-                    continue
-                s = np.linspace(0.0, part.length, max(2, int(math.ceil(part.length / SAMPLE)) + 1))
-                pts = shapely.get_coordinates(shapely.line_interpolate_point(part, s))
-                # the nozzle trails `extend` behind: it sweeps the band only that far in from
-                # the piece's ends, whichever way the run is driven; and only the band
-                # alongside the face is its own
-                beside = (pts @ along >= face.lo) & (pts @ along <= face.hi)
-                flags = (s >= extend) & (s <= part.length - extend) & beside
-                wanted = np.zeros(len(s), dtype=bool)
-                for off in band:
-                    wanted |= _needed(need, grid, pts - (offset - off) * n)
-                for lo, hi in _runs(flags & wanted, s, MERGE_GAP, min_run):
-                    a, b = max(lo - extend, 0.0), min(hi + extend, part.length)
-                    path = _substring(part, a, b, False)
-                    out.append(WallRun(path, face=face))
+            s = np.linspace(0.0, part.length, max(2, int(math.ceil(part.length / SAMPLE)) + 1))
+            pts = shapely.get_coordinates(shapely.line_interpolate_point(part, s))
+            # the nozzle trails `extend` behind: it sweeps the band only that far in from
+            # the piece's ends, whichever way the run is driven; and only the band
+            # alongside the face is its own
+            beside = (pts @ along >= face.lo) & (pts @ along <= face.hi)
+            flags = (s >= extend) & (s <= part.length - extend) & beside
+            wanted = np.zeros(len(s), dtype=bool)
+            for off in band:
+                wanted |= _needed(need, grid, pts - (offset - off) * n)
+            for lo, hi in _runs(flags & wanted, s, MERGE_GAP, min_run):
+                a, b = max(lo - extend, 0.0), min(hi + extend, part.length)
+                path = _substring(part, a, b, False)
+                out.append(WallRun(path, face=face))
     return out
 
 

@@ -254,6 +254,8 @@ class CyeEnv(gym.Env):
         self.dt_control = self.substeps * self.dt_physics
         self.ticks = max(1, int(round(self.decision_period / self.dt_control)))
         self.known_map = W.known_occupancy(self.world)
+        # what AreaCoverage may square up against besides the walls (`cye.envs.faces`)
+        self._furniture_faces = furniture_faces(room.furniture, W.ROBOT_HEIGHT)
         self.nav = Navigator(self.known_map, inflation=self.inflation)
         self.coverage = CoverageGrid(self.known_map, self.vacuum_width)
         self.odometry = Odometry(
@@ -483,7 +485,7 @@ class CyeEnv(gym.Env):
                 rehome_heading=self.rehome_heading,
                 belief=self._resumed_belief(p),
                 walls=(0.0, 0.0, *self.world.room.size) if self.wall_fixes_enabled else None,
-                furniture=furniture_faces(self.world.room.furniture, W.ROBOT_HEIGHT),
+                furniture=self._furniture_faces,
             )
         else:
             assert isinstance(p, Move | Turn)
