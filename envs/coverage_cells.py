@@ -365,7 +365,9 @@ def island_hulls(free: BaseGeometry, gap: float) -> list[BaseGeometry]:
     """Convex hulls of the islands in the free floor: obstacles standing free of the walls
     (the holes of `free`), grouped where they stand closer than `gap` (m: the chassis' width,
     which nothing passes between), for groups of at least two (a chair's legs; one box has
-    its own sides)."""
+    its own sides). A gap that is not a finite number >= 0 raises ValueError."""
+    if not (math.isfinite(gap) and gap >= 0):
+        raise ValueError(f"gap must be a finite number >= 0, got {gap}")
     holes = [
         shapely.Polygon(ring)
         for poly in shapely.get_parts(free)

@@ -66,7 +66,10 @@ def furniture_faces(furniture: Iterable[dict[str, Any]], height: float) -> tuple
     """The four faces of every box of `furniture` (a room file's entries) that reaches below
     `height` (m: the robot's lid; higher ones it drives under) and stands square to the room.
     A face inside another box (the sofa's seat against its back) is listed too: nothing can
-    reach it, and a robot looking for a face ahead of it finds the nearer one."""
+    reach it, and a robot looking for a face ahead of it finds the nearer one. A height that
+    is not a finite number raises ValueError."""
+    if not math.isfinite(height):
+        raise ValueError(f"height must be a finite number (m), got {height}")
     out: list[Face] = []
     half = 0.5 * math.pi
     for item in furniture:

@@ -216,3 +216,10 @@ def test_a_cell_lane_ends_where_the_nozzle_gets_to_the_end_of_what_is_needed():
     cell = Cell(((1.0, 0.5, 2.0, 0.4, 2.6),), axis=0, extend=0.39)
     (lane,) = cell.lanes
     assert np.allclose(lane, [[0.4, 1.0], [2.39, 1.0]])  # start at the free end, 0.39 beyond
+
+
+@pytest.mark.parametrize("gap", [-0.1, np.nan, np.inf])
+def test_an_island_gap_that_is_no_distance_is_refused(gap):
+    grid = room(boxes=[(2.0, 2.0, 2.05, 2.05), (2.2, 2.0, 2.25, 2.05)])
+    with pytest.raises(ValueError, match="gap must be a finite number >= 0"):
+        island_hulls(free_space_of(grid), gap)

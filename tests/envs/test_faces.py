@@ -72,3 +72,9 @@ def test_coverage_in_the_living_room_may_square_up_against_the_sofa():
     assert sofa_front in env._controller.furniture_faces
     assert env._controller.wall_faces == room_faces((0.0, 0.0, 6.0, 5.0))
     env.close()
+
+
+@pytest.mark.parametrize("height", [math.nan, math.inf])
+def test_a_height_that_is_no_number_is_refused(height):
+    with pytest.raises(ValueError, match="height must be a finite number"):
+        furniture_faces([_box("shelf", [5.8, 2.8, 0.9], [0.18, 0.6, 0.9])], height=height)
