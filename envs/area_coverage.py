@@ -53,7 +53,9 @@ from there (if its pose has drifted half-way to the re-homing bound: otherwise t
 re-zeroes nothing). A pass driven to its end that swept next to nothing new (its band lies where
 the trailing nozzle cannot get) is not planned again in its round. Backing out of a spot never
 pushes the wagon into what the map has behind it: with no room behind, the robot goes ahead
-instead (`_room_behind`; the short back-off after a bump stays). A robot its own bump marks cut
+instead (`_room_behind`; the short back-off after a bump stays), and a bump while reversing
+(the wagon behind meeting what the map lacks) ends the reverse where it came: pushing on
+jackknifes the wagon and slips the wheels, and the pose with them. A robot its own bump marks cut
 off from the room (no path to a pass, nor to the dock) forgets the marks round it, as one
 replan, instead of counting every pass as unreachable. So a robot boxed in by obstacles ends,
 partial, instead of trying forever.
@@ -241,6 +243,8 @@ WAGON_BUMP_OMEGA = 0.5
 #: back far would jackknife it.
 BACKOFF_TIME = 0.5
 BACKOFF_SPEED = 0.12
+#: The drive slews from ahead to reverse within this (s): a bump sooner is not from behind.
+REVERSE_SLEW = 0.5
 #: Where the robot looks for a dock that did not take it: offsets (m; along the dock's heading,
 #: to its left) from where it believes the dock is, tried in turn; a trip finds the dock if its
 #: pose is off by less than about these plus the dock's capture.
@@ -355,6 +359,8 @@ class AreaCoverageController(Controller):
         self._blocked: list[tuple[float, float]] = []  # entries it could not turn into
         self._turn_rate = TURN_RATE
         self._steering = 0.0  # the turn rate (rad/s) the follower asked for last
+        self._backing = False  # reversing, the robot is under way backwards
+        self._reverse_from = 0.0  # when the reverse began
         self.skipped: list[tuple[float, str]] = []  # (time, why) of every pass dropped
         self._target, self._reachable = self._target_cells(s)
         if self.status is PrimitiveStatus.FAILED:
@@ -685,6 +691,7 @@ class AreaCoverageController(Controller):
             return
         if kind == "reverse":
             self.phase = "reverse"
+            self._backing, self._reverse_from = False, s.t
             self._until = s.t + step[1]
             return
         if kind == "back_out":
@@ -1321,7 +1328,11 @@ class AreaCoverageController(Controller):
         if s.bumped and self.phase in ("turn", "drive", "sweep"):
             return self._bumped(s)
         if self.phase == "reverse":
-            if s.t < self._until:
+            # a bump once under way backwards (or still stuck after REVERSE_SLEW s) is the wagon
+            # behind backing into something; one sooner is the drive still pushing ahead while
+            # it slews round. Stop there and go on
+            self._backing |= s.v < -0.5 * BACKOFF_SPEED or s.t >= self._reverse_from + REVERSE_SLEW
+            if s.t < self._until and not (s.bumped and self._backing):
                 return -BACKOFF_SPEED, 0.0
             self._next_step(s)
             return 0.0, 0.0

@@ -359,6 +359,28 @@ def test_a_second_bump_turning_where_the_first_came_backs_the_robot_out_of_the_s
     ctrl._bumped(replace(bumped, x=4.0, y=3.5))  # a fresh spot: a little back-off again
     assert ctrl.steps == [("replan",)]
 
+def test_backing_into_something_ends_the_reverse_there_and_the_robot_goes_on(empty_room):
+    from dataclasses import replace
+
+    from cye.envs.area_coverage import REVERSE_SLEW
+
+    ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
+    t0 = sense.t
+    ctrl._run(sense, [("reverse", 3.0), ("replan",)])
+    # a bump while the drive still slews round from ahead is the impact ahead, not behind
+    echo = replace(sense, t=t0 + 0.1, bumped=True)
+    assert ctrl.tick(echo, 0.1) == (-BACKOFF_SPEED, 0.0) and ctrl.phase == "reverse"
+    # once under way backwards, a bump is the wagon behind meeting something: stop there
+    assert ctrl.tick(replace(sense, t=t0 + 0.2, v=-0.1), 0.1) == (-BACKOFF_SPEED, 0.0)
+    assert ctrl.tick(replace(sense, t=t0 + 0.3, v=-0.1, bumped=True), 0.1) == (0.0, 0.0)
+    assert ctrl.step == ("replan",)
+    # stuck against something behind from the start: after the slew a bump counts too
+    ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
+    ctrl._run(sense, [("reverse", 3.0), ("replan",)])
+    stuck = replace(sense, t=sense.t + REVERSE_SLEW, bumped=True)
+    assert ctrl.tick(stuck, 0.1) == (0.0, 0.0) and ctrl.step == ("replan",)
+
+
 def test_a_stalled_last_round_begins_the_rounds_again_from_the_dock_while_floor_is_left(
     empty_room,
 ):
