@@ -69,7 +69,10 @@ odometry (the env does it when the controller asks, `rezero_requested`), and res
 pass nearest to where it stopped (its check point). The dock takes the robot only if it truly
 stands there (the env's `dock_capture`): a robot whose pose is off has missed it
 (`dock_missed`), looks for it at the `DOCK_SEARCH` spots round where it believes it is, and
-else carries on without it for `HOME_HOLD` s.
+else carries on without it for `HOME_HOLD` s. Where only the heading has grown too uncertain
+(the position within its bound), a wall fix puts it right as well as the dock would, and
+nearer: the robot squares up against the nearest face from `HOME_FIX_STANDOFF` m in front of
+it and resumes (`_fix_trip`); a trip that fixed nothing sends the next one to the dock.
 A way home that keeps bumping straight ahead means the map is not where the robot believes
 (`lost`), and a dock it cannot get to now (no path on the map, or the wagon hitting things on
 the way) is out of reach for the moment: it carries on as it can and tries the dock again
@@ -179,6 +182,8 @@ TOUCH_SHARE, TOUCH_ALIGN, TOUCH_REACH = 0.8, math.radians(15.0), 0.8
 #: A face is squared up against only where it reaches this far (m) past both front corners.
 FACE_MARGIN = 0.05
 CRAWL_SPEED, SQUARE_TIME, TOUCH_SLACK = 0.1, 1.0, 0.1
+#: A touch must have crawled this far (m; half its reach where that is less) before its bump.
+TOUCH_MIN_CRAWL = 0.05
 #: The crawl's way up to `TOUCH_SLACK` and APPROACH_STOP m short of where the map has the wall
 #: is driven at APPROACH_SPEED m/s (a pose further off meets the wall at that speed: the fix
 #: is the wall's, not the odometry's).
@@ -234,6 +239,8 @@ FIX_STANDOFF, FIX_MERGE = 0.1, 0.3
 FIX_SPOTS, FIX_CLEARANCE, TOW_ROOM = (-0.5, -0.25, 0.0, 0.25, 0.5), 0.3, 0.35
 #: An edge run is still driven when at least MIN_NEEDED m of its band (EDGE_BAND m wide) needs it.
 EDGE_BAND, MIN_NEEDED = 0.24, 0.25
+#: Steps that are decisions, taken on the next tick (after a back-off, an escape, a fix trip).
+CONTROL_STEPS = ("next", "replan", "rehome", "leave", "lost", "resume")
 #: Speed (m/s) of the short straight hops between lanes.
 HOP_SPEED = 0.3
 #: A bump felt while steering faster than this (rad/s) is taken for the wagon's swing, not
@@ -354,6 +361,8 @@ class AreaCoverageController(Controller):
         self._clear_cache: tuple[int, np.ndarray] | None = None
         self._homing = False
         self._home_hold = -math.inf  # no trip to the dock before this time (s)
+        self._fix_hold = -math.inf  # no fix trip (`_fix_trip`) before this time (s)
+        self._trip_fixes = 0  # wall fixes made before the fix trip under way
         self._dock_try = 0  # 0: the dock itself; k: the k-th DOCK_SEARCH spot
         self._home_bumps = self._home_turn_bumps = 0
         self._blocked: list[tuple[float, float]] = []  # entries it could not turn into
@@ -549,7 +558,7 @@ class AreaCoverageController(Controller):
                 edge = isinstance(self.plan[0][0], EdgePass) and not wall_run
                 first_edge = edge and not self._edges_checked
                 if self._should_rehome(s, edge=first_edge, wall_run=wall_run):
-                    self._go_home(s)
+                    self._re_zero(s, self._position_bound(first_edge, wall_run))
                     return
                 self._edges_checked |= first_edge
                 self.current, variant = self.plan.pop(0)
@@ -602,7 +611,7 @@ class AreaCoverageController(Controller):
             self._pass_done(s)
             return
         if self._should_rehome(s):
-            self._go_home(s)
+            self._re_zero(s, self.rehome_sigma)
             return
         lane = self.lanes[0]
         touch = self._wall_touch(s) or self._hop_fix(s, lane[0])
@@ -716,7 +725,7 @@ class AreaCoverageController(Controller):
             self.phase = "docked"
             self.rezero_requested = True
             return
-        if kind in ("next", "replan", "rehome", "leave", "lost"):
+        if kind in CONTROL_STEPS:
             self.phase = "control"  # acted on by the next tick
             return
         raise AssertionError(f"unknown step {kind!r}")
@@ -1108,7 +1117,9 @@ class AreaCoverageController(Controller):
         crawled = math.hypot(s.x - self._touch_from[0], s.y - self._touch_from[1])
         slack = TOUCH_SLACK + 3.0 * s.position_sigma
         if self._touch_since is None:
-            if s.bumped and crawled >= reach - slack:
+            # a bump before it has got going is what it already touched (a wall it scrapes
+            # sideways), not the face ahead, however uncertain the pose
+            if s.bumped and crawled >= max(reach - slack, min(0.5 * reach, TOUCH_MIN_CRAWL)):
                 self._touch_since = s.t
             elif s.bumped or crawled > reach + slack:
                 # sooner than the wall can be (something the map lacks, or the pose far off),
@@ -1150,8 +1161,58 @@ class AreaCoverageController(Controller):
         be within `WALL_RUN_SIGMA` for the run to stop short of what stands at its end."""
         if not self._can_home(s.t):
             return False
-        bound = self.edge_sigma if edge else WALL_RUN_SIGMA if wall_run else self.rehome_sigma
+        bound = self._position_bound(edge, wall_run)
         return s.position_sigma > bound or s.heading_sigma > self.rehome_heading
+
+    def _position_bound(self, edge: bool, wall_run: bool) -> float:
+        """The position uncertainty (m) what comes next may start with (`_should_rehome`)."""
+        return self.edge_sigma if edge else WALL_RUN_SIGMA if wall_run else self.rehome_sigma
+
+    def _re_zero(self, s: Sense, bound: float) -> None:
+        """Put the pose right before going on: where only its heading has grown too uncertain
+        (the position within `bound`), with a wall fix against the nearest face (`_fix_trip`),
+        else at the dock; then resume here (the check point)."""
+        trip = self._fix_trip(s) if s.position_sigma <= bound else None
+        if trip is None:
+            self._go_home(s)
+            return
+        self.checkpoint = (s.x, s.y)
+        self._trip_fixes = self.wall_fixes
+        self._run(s, [*trip, ("resume",)])
+
+    def _fix_trip(self, s: Sense) -> list[tuple[Any, ...]] | None:
+        """Steps of a trip to the nearest face (a room wall, a side of furniture) to fix the
+        heading against it, from `HOME_FIX_STANDOFF` m in front of it across from the robot,
+        where the map has room to turn and nothing between the spot and the face; None when
+        there is no such face, or a recent trip fixed nothing."""
+        if s.t < self._fix_hold:
+            return None
+        span = self._fix_half_span
+        best: tuple[float, tuple[float, float], Face] | None = None
+        for face in self.faces:
+            if face.hi - face.lo < 2.0 * span:
+                continue
+            along = min(max(s.y if face.axis == 0 else s.x, face.lo + span), face.hi - span)
+            inward = face.inward
+            across = face.value + HOME_FIX_STANDOFF * float(inward[face.axis])
+            spot = (across, along) if face.axis == 0 else (along, across)
+            distance = math.hypot(spot[0] - s.x, spot[1] - s.y)
+            if best is not None and distance >= best[0]:
+                continue
+            if self._clearance_at(*spot) < TURN_CLEARANCE:
+                continue
+            ahead = np.arange(0.05, HOME_FIX_STANDOFF - 0.02, 0.05)
+            side = np.array([-ROBOT_HALF_WIDTH, 0.0, ROBOT_HALF_WIDTH])
+            a, b = (m.ravel() for m in np.meshgrid(ahead, side))
+            u = -inward
+            pts = np.stack([spot[0] + a * u[0] - b * u[1], spot[1] + a * u[1] + b * u[0]], axis=1)
+            if self._occupied(pts).any():
+                continue
+            best = (distance, spot, face)
+        if best is None:
+            return None
+        _, spot, face = best
+        return [("goto", spot, face.outward), ("fix",)]
 
     def _go_home(self, s: Sense) -> None:
         """Drive to the dock (or, looking for a missed one, to the next `DOCK_SEARCH` spot
@@ -1307,7 +1368,7 @@ class AreaCoverageController(Controller):
         if self.rezero_requested:
             return 0.0, 0.0
         # control steps queued after a bump's back-off or an escape
-        if self.step is not None and self.step[0] in ("next", "replan", "rehome", "leave", "lost"):
+        if self.step is not None and self.step[0] in CONTROL_STEPS:
             kind = self.step[0]
             if kind == "lost":  # the dock is not where it believes: carry on without it a while
                 self._home_hold = s.t + HOME_HOLD
@@ -1319,6 +1380,10 @@ class AreaCoverageController(Controller):
                     self._advance(s)
             elif kind == "next":
                 self._advance(s)
+            elif kind == "resume":  # back from a fix trip (one that fixed nothing: the dock next)
+                if self.wall_fixes == self._trip_fixes:
+                    self._fix_hold = s.t + HOME_HOLD
+                self._replan(s, self.checkpoint)
             elif kind == "replan":
                 if not self._stuck(s):
                     self._replan(s)

@@ -359,6 +359,7 @@ def test_a_second_bump_turning_where_the_first_came_backs_the_robot_out_of_the_s
     ctrl._bumped(replace(bumped, x=4.0, y=3.5))  # a fresh spot: a little back-off again
     assert ctrl.steps == [("replan",)]
 
+
 def test_backing_into_something_ends_the_reverse_there_and_the_robot_goes_on(empty_room):
     from dataclasses import replace
 

@@ -277,3 +277,51 @@ def test_a_robot_pinned_where_it_cannot_turn_goes_to_the_dock_instead_of_replann
     assert ctrl.skipped[-1][1] == "pinned: to the dock"
     assert ctrl._homing and ("docked",) in ctrl.steps and ctrl.replans == replans
     env.close()
+
+
+def test_a_bump_before_the_crawl_gets_going_is_not_the_face_ahead_however_uncertain_the_pose():
+    env, ctrl, s = _facing_the_east_wall()
+    lost = replace(s, bumped=True, position_sigma=0.3)  # 3 sigma: the wall up to 1 m early
+    ctrl._run(s, ctrl._wall_touch(s))
+    ctrl.phase, ctrl.step = "touch", ("touch", 0.0, 0, 5.875, 0.45)
+    ctrl._touch_from, ctrl._touch_since = (s.x, s.y), None  # not yet under way
+    ctrl._touch(lost)  # what it already touches (a wall it scrapes sideways)
+    assert ctrl._touch_since is None and ctrl.phase == "reverse"
+    ctrl.phase, ctrl.step = "touch", ("touch", 0.0, 0, 5.875, 0.45)
+    ctrl._touch_from, ctrl._touch_since = (s.x - 0.1, s.y), None  # 10 cm on: the wall, maybe
+    ctrl._touch(lost)
+    assert ctrl._touch_since == s.t  # squaring up against it
+    env.close()
+
+
+def test_a_heading_grown_uncertain_is_fixed_against_the_nearest_wall_instead_of_at_the_dock():
+    env, ctrl, s = _covering_empty_room((3.0, 4.0, 0.0))  # 1 m from the north wall
+    s = replace(s, position_sigma=0.05, heading_sigma=math.radians(3.0))
+    assert ctrl._should_rehome(s)
+    ctrl._re_zero(s, ctrl.rehome_sigma)
+    assert not ctrl._homing and ctrl.checkpoint == (s.x, s.y)
+    assert ctrl.steps[-3:] == [("turn", pytest.approx(math.pi / 2)), ("fix",), ("resume",)]
+    legs = [k for k in ctrl.steps if k[0] == "line"]
+    assert np.asarray(legs[-1][2]) == pytest.approx((3.0, 4.45), abs=0.05)  # 0.55 m off it
+    for _ in range(int(30.0 / env.decision_period)):  # drive it: the fix, then on, no dock
+        env.step(Continue())
+        if env.wall_fixes:
+            break
+    assert env.wall_fixes == 1 and ctrl.rehomes == 0
+    assert env.pose_uncertainty.heading_sigma < math.radians(1.0)
+    # the position as uncertain too: one fix puts right one coordinate, the dock both
+    env, ctrl, s = _covering_empty_room((3.0, 4.0, 0.0))
+    ctrl._re_zero(replace(s, position_sigma=0.3, heading_sigma=0.1), ctrl.rehome_sigma)
+    assert ctrl._homing and ctrl.steps[-1] == ("docked",)
+    env.close()
+
+
+def test_a_fix_trip_that_fixed_nothing_sends_the_next_one_to_the_dock():
+    env, ctrl, s = _covering_empty_room((3.0, 4.0, 0.0))
+    uncertain = replace(s, position_sigma=0.05, heading_sigma=math.radians(3.0))
+    ctrl._re_zero(uncertain, ctrl.rehome_sigma)
+    ctrl._run(s, [("resume",)])  # back, and no fix was made on the way
+    ctrl.tick(s, env.decision_period)
+    ctrl._re_zero(uncertain, ctrl.rehome_sigma)
+    assert ctrl._homing and ctrl.steps[-1] == ("docked",)
+    env.close()
