@@ -1041,15 +1041,20 @@ class AreaCoverageController(Controller):
         if ahead is None:
             return []
         heading, axis, face, reach = ahead
-        c, si = round(math.cos(heading)), round(math.sin(heading))
-        sign = c if axis == 0 else si
+        sign = round(math.cos(heading)) if axis == 0 else round(math.sin(heading))
+        if not self._clear_before(s.x, s.y, heading, reach):
+            return []
+        return [("turn", heading), ("touch", heading, axis, face - sign * CHASSIS_FRONT, reach)]
+
+    def _clear_before(self, x: float, y: float, heading: float, reach: float) -> bool:
+        """Whether the map has nothing in the chassis' width from its front, at (x, y) facing
+        `heading`, to `reach` m ahead of it (less 2.5 cm: the face it would touch there)."""
+        c, si = math.cos(heading), math.sin(heading)
         along = np.arange(0.0, reach - 0.025, 0.05) + CHASSIS_FRONT
         side = np.array([-ROBOT_HALF_WIDTH, 0.0, ROBOT_HALF_WIDTH])
         a, b = (m.ravel() for m in np.meshgrid(along, side))
-        pts = np.stack([s.x + a * c - b * si, s.y + a * si + b * c], axis=1)
-        if len(pts) and self._occupied(pts).any():
-            return []
-        return [("turn", heading), ("touch", heading, axis, face - sign * CHASSIS_FRONT, reach)]
+        pts = np.stack([x + a * c - b * si, y + a * si + b * c], axis=1)
+        return not (len(pts) and self._occupied(pts).any())
 
     def _hop_fix(self, s: Sense, entry: np.ndarray) -> list[tuple[Any, ...]]:
         """Steps of a wall fix before the hop to the next lane, or none: where the hop heads
@@ -1193,20 +1198,14 @@ class AreaCoverageController(Controller):
             if face.hi - face.lo < 2.0 * span:
                 continue
             along = min(max(s.y if face.axis == 0 else s.x, face.lo + span), face.hi - span)
-            inward = face.inward
-            across = face.value + HOME_FIX_STANDOFF * float(inward[face.axis])
+            across = face.value + HOME_FIX_STANDOFF * float(face.inward[face.axis])
             spot = (across, along) if face.axis == 0 else (along, across)
             distance = math.hypot(spot[0] - s.x, spot[1] - s.y)
             if best is not None and distance >= best[0]:
                 continue
-            if self._clearance_at(*spot) < TURN_CLEARANCE:
-                continue
-            ahead = np.arange(0.05, HOME_FIX_STANDOFF - 0.02, 0.05)
-            side = np.array([-ROBOT_HALF_WIDTH, 0.0, ROBOT_HALF_WIDTH])
-            a, b = (m.ravel() for m in np.meshgrid(ahead, side))
-            u = -inward
-            pts = np.stack([spot[0] + a * u[0] - b * u[1], spot[1] + a * u[1] + b * u[0]], axis=1)
-            if self._occupied(pts).any():
+            if self._clearance_at(*spot) < TURN_CLEARANCE or not self._clear_before(
+                *spot, face.outward, HOME_FIX_STANDOFF - CHASSIS_FRONT
+            ):
                 continue
             best = (distance, spot, face)
         if best is None:
