@@ -1102,11 +1102,11 @@ class AreaCoverageController(Controller):
         if abs(heading_error(direction, heading)) > TOUCH_ALIGN:
             return None
         best: tuple[float, int, float, float] | None = None
+        span = ROBOT_HALF_WIDTH + FACE_MARGIN
         for face in self.faces:
             if abs(heading_error(face.outward, heading)) > 1e-6:
                 continue
             here, side = (x, y) if face.axis == 0 else (y, x)
-            span = ROBOT_HALF_WIDTH + FACE_MARGIN
             if not face.lo <= side - span <= side + span <= face.hi:
                 continue
             sign = round(math.cos(heading)) if face.axis == 0 else round(math.sin(heading))
@@ -1198,8 +1198,7 @@ class AreaCoverageController(Controller):
             if face.hi - face.lo < 2.0 * span:
                 continue
             along = min(max(s.y if face.axis == 0 else s.x, face.lo + span), face.hi - span)
-            across = face.value + HOME_FIX_STANDOFF * float(face.inward[face.axis])
-            spot = (across, along) if face.axis == 0 else (along, across)
+            spot = self._fix_spot(face, along)
             distance = math.hypot(spot[0] - s.x, spot[1] - s.y)
             if best is not None and distance >= best[0]:
                 continue
@@ -1241,17 +1240,26 @@ class AreaCoverageController(Controller):
         so that the robot arrives where the dock's guides catch it; none without known walls."""
         if self.walls is None or self.dock is None:
             return []
-        dx, dy, _ = self.dock
-        x0, y0, x1, y1 = self.walls
-        across_x, gap_x = min(((-1.0, dx - x0), (1.0, x1 - dx)), key=lambda w: w[1])
-        across_y, gap_y = min(((-1.0, dy - y0), (1.0, y1 - dy)), key=lambda w: w[1])
-        fixes = [((across_x, 0.0), gap_x), ((0.0, across_y), gap_y)]
+        dock = self.dock[:2]
+
+        def gap(face: Face) -> float:
+            return abs(face.value - dock[face.axis])
+
+        # per axis the nearer of its two walls (on a tie the one at the lower coordinate)
+        nearest = [
+            min((f for f in self.wall_faces if f.axis == axis), key=lambda f: (gap(f), f.value))
+            for axis in (0, 1)
+        ]
         steps: list[tuple[Any, ...]] = []
-        for (ux, uy), gap in sorted(fixes, key=lambda f: f[1]):
-            back = gap - HOME_FIX_STANDOFF
-            spot = (dx + ux * back, dy + uy * back)
-            steps += [("goto", spot, math.atan2(uy, ux)), ("fix",)]
+        for face in sorted(nearest, key=gap):
+            steps += [("goto", self._fix_spot(face, dock[1 - face.axis]), face.outward), ("fix",)]
         return steps
+
+    def _fix_spot(self, face: Face, along: float) -> tuple[float, float]:
+        """Where the robot faces `face` for a fix: `HOME_FIX_STANDOFF` m in front of it, at
+        `along` (the coordinate along it)."""
+        across = face.value + HOME_FIX_STANDOFF * float(face.inward[face.axis])
+        return (across, along) if face.axis == 0 else (along, across)
 
     def dock_missed(self, s: Sense) -> None:
         """Called by the env when the robot stands where it believes the dock is and the dock
