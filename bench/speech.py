@@ -3,8 +3,10 @@
 For every voice x speed and noise level (clean, 30, 20, 10 dB SNR, white noise) it prints
 sentence accuracy, word error rate, task accuracy after fusion (the right TaskRequest, with
 the Points / Waives a user would make at the spoken words' times) and the real-time factor, all
-in one run so the columns compare on a busy machine; then out-of-grammar sentences (how many
-are rejected rather than turned into a task) and the goals:
+in one run so the columns compare on a busy machine, and task accuracy beside it with gestures
+confirming no doubtful word (`FusionConfig.min_supported_confidence` off); then out-of-grammar
+sentences (how many are rejected rather than turned into a task, said alone, while pointing and
+while pointing with both hands: what the gestures' confirming costs) and the goals:
 
   python bench/speech.py            # 4 voices x 2 speeds x 4 noise levels, 30 sentences each
   python bench/speech.py --quick    # 4 voices, 1 speed, 8 sentences: a smoke run
@@ -30,7 +32,7 @@ from importlib.metadata import version
 import numpy as np
 from tqdm import tqdm
 
-from cye.intention.fusion import FusionEngine, requests
+from cye.intention.fusion import FusionConfig, FusionEngine, requests
 from cye.intention.semantics import load_semantics
 from cye.recognition.speech import (
     SphinxRecognizer,
@@ -104,9 +106,24 @@ def task_key(reqs) -> list:
 SEMANTICS = load_semantics()
 
 
-def fuse(words: list[Symbol], gestures: list[Symbol]) -> list:
-    eng = FusionEngine(SEMANTICS, pose=POSE)
+#: Fusion without mutual disambiguation (gestures never confirm a doubtful word), for the
+#: side-by-side columns.
+UNCONFIRMED = FusionConfig(min_supported_confidence=FusionConfig().min_word_confidence)
+
+
+def fuse(words: list[Symbol], gestures: list[Symbol], config: FusionConfig | None = None) -> list:
+    eng = FusionEngine(SEMANTICS, config=config, pose=POSE)
     return requests(eng.process(list(words) + list(gestures)))
+
+
+def pointing(times: list[tuple[str, float, float]], both: bool) -> list[Symbol]:
+    """A speaker who points while talking (out of grammar): a right-hand Point at the middle
+    of the sentence, or one with each hand (the gesture of "cover area")."""
+    t = (times[0][1] + times[-1][2]) / 2 if times else LEAD
+    out = [Symbol("gesture", "point", t, t + 0.5, 1.0, "right", {"x": 2.0, "y": 2.0})]
+    if both:
+        out.append(Symbol("gesture", "point", t, t + 0.5, 1.0, "left", {"x": 1.0, "y": 1.0}))
+    return out
 
 
 def seed_of(*parts: object) -> int:
@@ -225,9 +242,14 @@ def main() -> None:
                 hyp = [w.name for w in words]
                 got = task_key(fuse(words, gestures))
                 r = results.setdefault((label, speed, snr), {k: [] for k in (
-                    "sent", "err", "nref", "task", "time", "cpu", "dur", "garb_task")})  # fmt: skip
+                    "sent", "err", "nref", "task", "task_off", "time", "cpu", "dur", "garb_task",
+                    "garb_point", "garb_pair", "garb_point_off", "garb_pair_off")})  # fmt: skip
                 if is_garbage:
                     r["garb_task"].append(bool(got))
+                    for both, key in ((False, "garb_point"), (True, "garb_pair")):
+                        r[key].append(bool(fuse(words, pointing(times, both))))
+                        r[key + "_off"].append(
+                            bool(fuse(words, pointing(times, both), UNCONFIRMED)))
                 else:
                     ref = sentence.split()
                     e, ok = wer_counts(ref, hyp)
@@ -235,6 +257,7 @@ def main() -> None:
                     r["err"].append(e)
                     r["nref"].append(len(ref))
                     r["task"].append(got == expected)
+                    r["task_off"].append(task_key(fuse(words, gestures, UNCONFIRMED)) == expected)
                     if dump:
                         for w, good in zip(words, ok, strict=True):
                             dump.write(json.dumps({
@@ -267,9 +290,12 @@ def main() -> None:
           f"speed and noise level; {LEAD} s of silence around each.")
     for metric, title in (("sent", "sentence accuracy %"), ("wer", "word error rate %"),
                           ("task", "task accuracy after fusion %"),
+                          ("task_off", "  the same, gestures confirm nothing %"),
                           ("rtf", "real-time factor (wall clock)"),
                           ("cpu", "real-time factor (CPU time)"),
-                          ("garb", "out-of-grammar sentences rejected %")):  # fmt: skip
+                          ("garb_task", "out-of-grammar sentences rejected %"),
+                          ("garb_point", "  the same, the speaker pointing %"),
+                          ("garb_pair", "  the same, pointing with both hands %")):  # fmt: skip
         print(f"\n{title:38s}" + "".join(f"{c:>9s}" for c in cols))
         for label, _, speed in conds:
             row = []
@@ -277,8 +303,8 @@ def main() -> None:
                 r = results[(label, speed, snr)]
                 if metric == "sent":
                     row.append(pct(r["sent"]))
-                elif metric == "task":
-                    row.append(pct(r["task"]))
+                elif metric in ("task", "task_off"):
+                    row.append(pct(r[metric]))
                 elif metric == "wer":
                     row.append(f"{100 * sum(r['err']) / max(1, sum(r['nref'])):5.1f}")
                 elif metric == "rtf":
@@ -286,7 +312,7 @@ def main() -> None:
                 elif metric == "cpu":
                     row.append(f"{sum(r['cpu']) / sum(r['dur']):5.3f}")
                 else:
-                    row.append(pct([not g for g in r["garb_task"]]))
+                    row.append(pct([not g for g in r[metric]]))
             print(f"  {label + f' {speed} wpm':36s}" + "".join(f"{v:>9s}" for v in row))
 
     def pooled(keys, field):
@@ -312,12 +338,16 @@ def main() -> None:
     print(f"  real-time factor, mean               {rtf:5.3f}     (goal <= 0.1)  "
           f"{'met' if rtf <= 0.1 and cpu_max <= 0.1 else 'NOT met'}; worst cell {rtf_max:.3f} "
           f"wall clock, {cpu_max:.3f} CPU; mean CPU {cpu:.3f}")
-    garb = [not g for r in results.values() for g in r["garb_task"]]
-    sent_all = [x for r in results.values() for x in r["sent"]]
-    task_all = [x for r in results.values() for x in r["task"]]
-    print(f"  overall: sentence {statistics.mean(sent_all) * 100:.1f} %, task "
-          f"{statistics.mean(task_all) * 100:.1f} %, out-of-grammar rejected "
-          f"{statistics.mean(garb) * 100:.1f} %")
+    def overall(field: str, negate: bool = False) -> float:
+        v = [x != negate for r in results.values() for x in r[field]]
+        return 100 * statistics.mean(v)
+
+    print(f"  overall: sentence {overall('sent'):.1f} %, task {overall('task'):.1f} % "
+          f"({overall('task_off'):.1f} % with gestures confirming nothing), out-of-grammar "
+          f"rejected {overall('garb_task', True):.1f} % ({overall('garb_point', True):.1f} % "
+          f"with a Point, {overall('garb_pair', True):.1f} % with two; with gestures confirming "
+          f"nothing {overall('garb_point_off', True):.1f} % and "
+          f"{overall('garb_pair_off', True):.1f} %)")
     if args.errors:
         print("\nwrong tasks (expected -> got):")
         for e in errors:

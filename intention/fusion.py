@@ -39,7 +39,13 @@ Rules (all windows are `FusionConfig` settings):
   commands are resolved in the order their windows close, each taking the nearest free gesture.
   (3) Low-confidence words, unknown words, an unparsable utterance or one addressed to another
   robot ("Green Robot") reject the whole utterance, except that a Stop found in it is still
-  obeyed. (4) Requests of equal priority are left to the execution module (first come, first
+  obeyed. A word below ``min_word_confidence`` but at least ``min_supported_confidence`` in a
+  command that needs ``min_confirming_gestures`` gestures or more ("cover area": a Point of
+  each hand) is confirmed by them instead: the command is issued if its gestures come in their
+  windows, else rejected as usual (mutual disambiguation, Oviatt 1999: two hands pointing at
+  once are made for "cover area" alone, while people point at things as they talk of anything,
+  so one Point confirms no word).
+  (4) Requests of equal priority are left to the execution module (first come, first
   served, §3.3).
 - **Waive direction.** A Waive gives a direction in the world frame (rad) and a speed (m/s);
   Move wants the robot frame. With the robot's pose (``pose=`` on `FusionEngine.push`, or
@@ -113,6 +119,8 @@ class FusionConfig:
     gesture_latency: float = 2.5
     stop_hold: float = 1.0
     min_word_confidence: float = 0.5
+    min_supported_confidence: float = 0.3
+    min_confirming_gestures: int = 2
     min_gesture_confidence: float = 0.0
     reverse_behind: bool = True
     max_utterance_words: int = 32
@@ -125,10 +133,14 @@ class FusionConfig:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"FusionConfig.{name} must be a finite number >= 0, got {v!r}")
-        for name in ("max_utterance_words", "max_open", "max_pending", "max_gestures"):
+        for name in ("max_utterance_words", "max_open", "max_pending", "max_gestures",
+                     "min_confirming_gestures"):  # fmt: skip
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"FusionConfig.{name} must be an int >= 1, got {v!r}")
+        v = self.min_supported_confidence
+        if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+            raise ValueError(f"FusionConfig.min_supported_confidence must be in [0, 1], got {v!r}")
 
     def window(self, kind: str) -> Window:
         """The window of an entry's ``window`` kind."""
@@ -181,6 +193,7 @@ class _Command:
     token_words: dict[int, Symbol]
     close: float
     deadline: float = math.inf
+    doubt: str = ""  # low-confidence words its gestures are to confirm (mutual disambiguation)
 
     @property
     def start(self) -> float:
@@ -445,13 +458,14 @@ class FusionEngine:
         if unknown:
             problems.append(f"unknown word(s) {', '.join(repr(u) for u in unknown)}")
         low = [w for w in kept if not (w.confidence >= self.config.min_word_confidence)]
-        if low:
+        cmds, fail = self._parse([n if n in self._vocab else "" for n in names])
+        doubts = self._supported_doubts(cmds, kept, low) if not unknown and not fail else None
+        if low and doubts is None:
             problems.append(
                 "low confidence "
                 + ", ".join(f"{self._norm(w)!r} {w.confidence:.2f}" for w in low)
                 + f" < {self.config.min_word_confidence:.2f}"
             )
-        cmds, fail = self._parse([n if n in self._vocab else "" for n in names])
         if fail and not unknown:
             rest = " ".join(names[fail[0] :])
             problems.append(f"no command of Table 2 matches {rest!r}")
@@ -478,8 +492,38 @@ class FusionEngine:
             fill = [w for w in words[lo:hi] if self._norm(w) in sem.fillers]
             if c == len(cmds) - 1:  # an address after the last command ("yes, Cye") too
                 fill += kept[i + n :]
-            out += self._start_command(e, kept[a : i + n], names[a : i + n], i - a, fill)
+            out += self._start_command(e, kept[a : i + n], names[a : i + n], i - a, fill,
+                                       doubt=(doubts or {}).get(c, ""))  # fmt: skip
         return out
+
+    def _supported_doubts(
+        self,
+        cmds: Sequence[tuple[Entry, int, int, str, int]],
+        kept: Sequence[Symbol],
+        low: Sequence[Symbol],
+    ) -> dict[int, str] | None:
+        """Mutual disambiguation (Oviatt 1999): the low-confidence words of `low` are let
+        through where each is at least ``min_supported_confidence`` and lies in a command that
+        needs ``min_confirming_gestures`` gestures or more, which then confirm it: such a
+        command is issued only if they come.
+        {command index: what was doubtful} ({} if nothing is low), or None if some low word
+        has no such support (the utterance is rejected)."""
+        cfg = self.config
+        if not low:
+            return {}
+        if not cmds or any(c[3] != "self" for c in cmds):
+            return None
+        doubts: dict[int, list[str]] = {}
+        for w in low:
+            k = next((c for c, (_, i, n, _, a) in enumerate(cmds)
+                      if any(x is w for x in kept[a : i + n])), None)  # fmt: skip
+            floor = cfg.min_supported_confidence
+            if k is None or not (
+                len(cmds[k][0].gestures) >= cfg.min_confirming_gestures and w.confidence >= floor
+            ):
+                return None
+            doubts.setdefault(k, []).append(f"{self._norm(w)!r} {w.confidence:.2f}")
+        return {k: ", ".join(v) for k, v in doubts.items()}
 
     def _start_command(
         self,
@@ -488,9 +532,11 @@ class FusionEngine:
         names: Sequence[str],
         skip: int = 0,
         fillers: Sequence[Symbol] = (),
+        doubt: str = "",
     ) -> list[FusionEvent]:
         """Issue a command (words[skip:] matched `entry`; words[:skip] addressed the robot;
-        `fillers` were skipped among them) now, or hold it until its gestures' window closes."""
+        `fillers` were skipped among them) now, or hold it until its gestures' window closes;
+        `doubt`: its low-confidence words, which its gestures are to confirm."""
         _, where = self._match(names, skip, entry)
         slots: dict[str, Mapping[str, Any]] = {}
         token_words: dict[int, Symbol] = {}
@@ -504,7 +550,7 @@ class FusionEngine:
         if not entry.gestures:
             return self._emit(entry, slots, {}, every)
         win = self.config.window(entry.window)
-        cmd = _Command(entry, every, slots, token_words, 0.0)
+        cmd = _Command(entry, every, slots, token_words, 0.0, doubt=doubt)
         anchors_end = max(cmd.anchor(s)[1] for s in entry.gestures)
         window_end = max(end, anchors_end + win.after)
         cfg = self.config
@@ -747,12 +793,15 @@ class FusionEngine:
                 counts[label] = counts.get(label, 0) + 1
             names = " and ".join(f"a {k}" if n == 1 else f"{n} {k}s"
                                  for k, n in counts.items())  # fmt: skip
+            doubt = (f"; its low confidence words ({cmd.doubt} < "
+                     f"{self.config.min_word_confidence:.2f}) had nothing to confirm them"
+                     if cmd.doubt else "")  # fmt: skip
             return [
                 FusionEvent(
                     "rejected",
                     t,
                     f"{words!r} needs {names} from {win.before:.1f} s before to {win.after:.1f} s "
-                    f"after (or leading by up to {win.lead:.1f} s); none came",
+                    f"after (or leading by up to {win.lead:.1f} s); none came{doubt}",
                     symbols=cmd.words,
                     entry=entry.id,
                 )

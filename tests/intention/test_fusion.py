@@ -394,6 +394,42 @@ def test_low_confidence_words_reject_the_utterance():
     assert len(requests(fuse(words, config=FusionConfig(min_word_confidence=0.1)))) == 1
 
 
+def doubtful(words, confidence):
+    return [Symbol("word", w.name, w.start, w.end, confidence, "speech", w.params) for w in words]
+
+
+def test_a_doubtful_cover_area_is_confirmed_by_the_two_points_it_needs():
+    """Mutual disambiguation: words below `min_word_confidence` (but at least
+    `min_supported_confidence`) in a command that needs two gestures or more are issued once
+    the gestures come; without them the command is rejected and the reason says what was
+    doubtful."""
+    words = doubtful(say("cover area", t0=1.0), 0.4)
+    pair = [point(1.1, 3.0, 1.0, "right"), point(1.1, 1.0, 2.5, "left")]
+    (r,) = tasks(words + pair)
+    assert to_primitive(r) == AreaCoverage(1.0, 2.5, 3.0, 1.0)
+    (ev,) = fuse(words)
+    assert ev.kind == "rejected" and "'cover' 0.40" in ev.reason and "none came" in ev.reason
+    go_there = doubtful(say("go there"), 0.35) + [point(0.2, 4.0, 1.0)]
+    assert tasks(go_there, min_confirming_gestures=1)[0].task == "goto"
+
+
+def test_no_gesture_confirms_a_word_too_doubtful_nor_one_point_any_word():
+    pair = [point(1.1, 3.0, 1.0, "right"), point(1.1, 1.0, 2.5, "left")]
+    assert tasks(doubtful(say("cover area", t0=1.0), 0.25) + pair) == []
+    assert tasks(doubtful(say("cover area", t0=1.0), 0.4) + pair,
+                 min_supported_confidence=0.5) == []  # fmt: skip
+    ev = fuse(doubtful(say("go home"), 0.45) + [point(0.1)])
+    assert requests(ev) == [] and "low confidence 'go' 0.45" in ev[0].reason
+    # one Point confirms no word (people point as they talk of anything)
+    assert tasks(doubtful(say("go there"), 0.45) + [point(0.2, 4.0, 1.0)]) == []
+    # nor a doubtful Go with a Point meant for another robot
+    assert tasks(doubtful(say("green robot go there"), 0.45) + [point(0.5)]) == []
+    with pytest.raises(ValueError, match="min_supported_confidence"):
+        FusionConfig(min_supported_confidence=1.5)
+    with pytest.raises(ValueError, match="min_confirming_gestures"):
+        FusionConfig(min_confirming_gestures=0)
+
+
 def test_bad_gestures_are_rejected_or_ignored():
     bad = [
         gesture("point", 0.0, x=float("nan"), y=1.0),
