@@ -35,7 +35,10 @@ while still turning drags the wagon sideways and the wheels slip (bench/coverage
 it). Where the robot stands too close to something to turn, it first arcs clear of it; where
 no spot along its heading lets the wagon swing round either (pinned between a wall and a bump
 mark, the wagon jackknifed), it plans a multi-point turn: partial turns with short drives
-ahead or back between them (`_multi_point_turn`).
+ahead or back between them (`_multi_point_turn`), or a partial turn and then on (or back) to
+the heading where both keep the wagon off the map by the multi-point turn's margin (a "lone
+pivot": planned on the trailer model to the centimetre, it is not tried again where one
+bumped).
 
 A bump always makes the robot back off a little first. Driving ahead into something new, it puts
 it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
@@ -166,7 +169,8 @@ REPOSITION_STEPS = (0.2, -0.15, 0.4, -0.3, 0.6)
 #: Pinned (no spot along the heading lets the wagon swing round either): a multi-point turn of
 #: up to `PIVOT_DEPTH` (partial turn, short move) pairs, turns from `PIVOTS` (deg) and moves
 #: from `PIVOT_MOVES` (m; < 0: back), the wagon's swing checked `PIVOT_MARGIN` m off the map
-#: (whose cells already overstate what they hold by up to one).
+#: (whose cells already overstate what they hold by up to one); a partial turn may also be
+#: followed by the turn to the heading at once (a lone pivot).
 PIVOTS = (20, -20, 40, -40, 60, -60, 90, -90)
 PIVOT_MOVES = (0.2, -0.15, 0.4, -0.3)
 PIVOT_DEPTH, PIVOT_MARGIN = 2, 0.0
@@ -342,6 +346,7 @@ class AreaCoverageController(Controller):
         self._touch_from: tuple[float, float] = (0.0, 0.0)
         self._touch_since: float | None = None
         self._unpinned_at: list[tuple[float, float]] = []
+        self._pivot_bumped_at: list[tuple[float, float]] = []  # where a lone pivot bumped
         self._turn_bump_at: tuple[float, float] | None = None  # where it last bumped turning
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
@@ -984,14 +989,20 @@ class AreaCoverageController(Controller):
     def _multi_point_turn(self, s: Sense, heading: float) -> list[tuple[Any, ...]] | None:
         """Steps out of a spot where the robot is pinned: up to `PIVOT_DEPTH` partial turns in
         place, each followed by a short drive ahead or back, after which the wagon has room to
-        swing round to `heading` (breadth first: the fewest moves, the smallest turns first).
-        The swing is checked `PIVOT_MARGIN` off the map; None when no such sequence exists."""
+        swing round to `heading` (breadth first: the fewest moves, the smallest turns first),
+        or by that turn at once (a lone pivot, marked ``"lone"``: not where one bumped). The
+        swing is checked `PIVOT_MARGIN` off the map; None when no such sequence exists."""
 
         def swing(x: float, y: float, theta: float, phi: float, turn: float) -> bool:
             return self.belief.swing_clear(
                 x, y, theta, turn, self._occupied, margin=PIVOT_MARGIN, phi=phi
             )
 
+        # a pivot alone (no move after it) is planned on the model's wagon to the centimetre:
+        # not again where one bumped
+        lone = not any(
+            math.hypot(s.x - x, s.y - y) < PINNED_SPOT for x, y in self._pivot_bumped_at
+        )
         phi0 = s.theta if self.belief.phi is None else self.belief.phi
         frontier: list[tuple[tuple[float, float, float, float], list[tuple[Any, ...]]]]
         frontier = [((s.x, s.y, s.theta, phi0), [])]
@@ -1005,6 +1016,11 @@ class AreaCoverageController(Controller):
                     th = theta + turn
                     ph = self.belief.phi_after_turn(theta, turn, phi)
                     pivot = ("turn", th, "again", math.copysign(1.0, turn))
+                    if lone and (
+                        sign := self._way_round(x, y, th, heading, phi=ph, margin=PIVOT_MARGIN)
+                    ):  # the pivot alone: then the wagon has room to swing round from here
+                        lone_pivot = ("turn", th, "lone", math.copysign(1.0, turn))
+                        return [*steps, lone_pivot, ("turn", heading, "lone", sign)]
                     for d in PIVOT_MOVES:
                         if d > 0:
                             if not self._clear_from(x, y, th, d, ROBOT_HALF_WIDTH):
@@ -1338,6 +1354,8 @@ class AreaCoverageController(Controller):
         elif turning or (self.phase == "drive" and self.step[0] == "path"):
             # most likely the swinging wagon: nothing ahead to put on the map
             self.skipped.append((round(s.t, 1), "bumps while turning"))
+            if self.step is not None and self.step[0] == "turn" and self.step[2:3] == ("lone",):
+                self._pivot_bumped_at.append((s.x, s.y))
             self._block_entry()
             last, self._turn_bump_at = self._turn_bump_at, (s.x, s.y)
             if last is not None and math.hypot(s.x - last[0], s.y - last[1]) < PINNED_SPOT:

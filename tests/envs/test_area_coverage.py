@@ -272,6 +272,34 @@ def test_a_robot_pinned_between_a_wall_and_a_bump_mark_gets_out_by_a_multi_point
     assert theta == pytest.approx(heading)
 
 
+def test_a_pinned_robot_turns_where_the_wagon_has_room_at_the_pivots_margin_until_it_bumps(
+    living_room,
+):
+    # living room, 3 obstacles, seed 16, 14 s in: 0.4 m off the south wall, a box's mark ahead;
+    # the turn has no room with the swing margin of a turn in the open, but has with the
+    # multi-point turn's (a pivot, then on to the heading); where such a lone pivot bumped,
+    # the map misses what the wagon meets: no lone pivot there again
+    from dataclasses import replace
+
+    ctrl, sense = _controller(living_room, at=(4.5568, 0.4048))
+    living_room.nav.add_bump(4.882, 0.405)
+    pinned = replace_pose(sense, 4.5568, 0.4048, -0.0006)
+    ctrl.belief.phi = 0.0004
+    heading = 2.6535
+    assert ctrl._way_round(pinned.x, pinned.y, pinned.theta, heading) is None
+    plan = ctrl._multi_point_turn(pinned, heading)
+    assert [step[0] for step in plan] == ["turn", "turn"] and plan[-1][1] == heading
+    assert plan[0][2] == plan[1][2] == "lone"
+
+    ctrl._run(pinned, plan)
+    ctrl.phase = "turn"  # at rest, turning
+    assert ctrl.step == plan[0]
+    ctrl._bumped(replace(pinned, bumped=True))
+    assert ctrl.skipped[-1][1] == "bumps while turning"
+    again = ctrl._multi_point_turn(pinned, heading)
+    assert again is None or "lone" not in [step[2] for step in again if len(step) > 2]
+
+
 def test_a_robot_pinned_with_no_way_out_forgets_the_marks_round_it_once_per_spot(empty_room):
     from cye.envs.area_coverage import PINNED_SPOT
 
