@@ -422,8 +422,9 @@ def test_no_gesture_confirms_a_word_too_doubtful_nor_one_point_any_word():
     assert requests(ev) == [] and "low confidence 'go' 0.45" in ev[0].reason
     # one Point confirms no word (people point as they talk of anything)
     assert tasks(doubtful(say("go there"), 0.45) + [point(0.2, 4.0, 1.0)]) == []
-    # nor a doubtful Go with a Point meant for another robot
-    assert tasks(doubtful(say("green robot go there"), 0.45) + [point(0.5)]) == []
+    # nor, where one would, a doubtful Go with a Point meant for another robot
+    other = doubtful(say("green robot go there"), 0.45) + [point(0.5)]
+    assert tasks(other, min_confirming_gestures=1) == []
     with pytest.raises(ValueError, match="min_supported_confidence"):
         FusionConfig(min_supported_confidence=1.5)
     with pytest.raises(ValueError, match="min_confirming_gestures"):
