@@ -799,7 +799,7 @@ class AreaCoverageController(Controller):
         evidence, not walls (a wagon's knock while turning reads as a bump ahead), and the
         robot stands where it does: they are forgotten, once per spot (`PINNED_SPOT` m).
         True if any were."""
-        if any(math.hypot(s.x - x, s.y - y) < PINNED_SPOT for x, y in self._unpinned_at):
+        if _same_spot(s, self._unpinned_at):
             return False
         self._unpinned_at.append((s.x, s.y))
         if self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) == 0:
@@ -1000,9 +1000,7 @@ class AreaCoverageController(Controller):
 
         # a pivot alone (no move after it) is planned on the model's wagon to the centimetre:
         # not again where one bumped
-        lone = not any(
-            math.hypot(s.x - x, s.y - y) < PINNED_SPOT for x, y in self._pivot_bumped_at
-        )
+        lone = not _same_spot(s, self._pivot_bumped_at)
         phi0 = s.theta if self.belief.phi is None else self.belief.phi
         frontier: list[tuple[tuple[float, float, float, float], list[tuple[Any, ...]]]]
         frontier = [((s.x, s.y, s.theta, phi0), [])]
@@ -1019,7 +1017,7 @@ class AreaCoverageController(Controller):
                     if lone and (
                         sign := self._way_round(x, y, th, heading, phi=ph, margin=PIVOT_MARGIN)
                     ):  # the pivot alone: then the wagon has room to swing round from here
-                        lone_pivot = ("turn", th, "lone", math.copysign(1.0, turn))
+                        lone_pivot = (*pivot[:2], "lone", pivot[3])
                         return [*steps, lone_pivot, ("turn", heading, "lone", sign)]
                     for d in PIVOT_MOVES:
                         if d > 0:
@@ -1358,7 +1356,7 @@ class AreaCoverageController(Controller):
                 self._pivot_bumped_at.append((s.x, s.y))
             self._block_entry()
             last, self._turn_bump_at = self._turn_bump_at, (s.x, s.y)
-            if last is not None and math.hypot(s.x - last[0], s.y - last[1]) < PINNED_SPOT:
+            if last is not None and _same_spot(s, (last,)):
                 # again where it bumped turning last: every plan from here turns there, so
                 # first out of the spot (along its track, or ahead where the map has room)
                 self._run(s, [("reverse", BACKOFF_TIME), ("back_out",), ("replan",)])
@@ -1512,6 +1510,11 @@ class AreaCoverageController(Controller):
         if self.follower is not None:
             return self.follower.waypoints
         return None
+
+
+def _same_spot(s: Sense, spots: Sequence[tuple[float, float]]) -> bool:
+    """Whether the robot stands within `PINNED_SPOT` m of one of `spots`."""
+    return any(math.hypot(s.x - x, s.y - y) < PINNED_SPOT for x, y in spots)
 
 
 def _heading(a: np.ndarray, b: np.ndarray) -> float:
