@@ -26,7 +26,10 @@ afresh for what is still to do (`cye.envs.coverage_cells`):
    room, so they come last.
 
 An edge or side run whose band an earlier pass has swept since the round was planned is left
-out when its turn comes (`still_needed`).
+out when its turn comes (`still_needed`). After the lanes, so is any pass whose band holds less
+than `MIN_PASS_GAIN` m² still to sweep (`band_area`): the way to it and its turns cost about as
+much as a pass that sweeps far more. Once every round is done, the rounds after the lanes run
+again with every pass.
 
 A pass is a short sequence of steps: get to its entry (a planned Goto, or a short straight hop),
 turn in place to its heading, sweep it. Every turn in place is checked against the map with the
@@ -42,7 +45,8 @@ bumped).
 
 A bump always makes the robot back off a little first. Driving ahead into something new, it puts
 it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
-wall) says the pose is off: the robot re-homes; a bump while turning (the swinging wagon) drops
+wall) says the pose is off: the robot puts it right (two wall fixes, or the dock: below); a bump
+while turning (the swinging wagon) drops
 that way into the pass for the round, and a second one where the first came makes the robot back
 out of the spot first (every plan from there turns there). Which of the two a bump is, the robot
 tells by what it was doing (the turn rate it asked for), not by how fast the impact spun it: a
@@ -75,7 +79,10 @@ stands there (the env's `dock_capture`): a robot whose pose is off has missed it
 else carries on without it for `HOME_HOLD` s. Where only the heading has grown too uncertain
 (the position within its bound), a wall fix puts it right as well as the dock would, and
 nearer: the robot squares up against the nearest face from `HOME_FIX_STANDOFF` m in front of
-it and resumes (`_fix_trip`); a trip that fixed nothing sends the next one to the dock.
+it and resumes (`_fix_trip`); a trip that fixed nothing sends the next one to the dock. Where
+the position has, two faces square to each other nearer than the dock put both coordinates
+right (`_corner_trip`, the Cye's corner checkpoint), unless the bound is below what such a
+trip leaves (`CORNER_SIGMA`: the edge runs'); so does a bump against the known map.
 A way home that keeps bumping straight ahead means the map is not where the robot believes
 (`lost`), and a dock it cannot get to now (no path on the map, or the wagon hitting things on
 the way) is out of reach for the moment: it carries on as it can and tries the dock again
@@ -124,6 +131,7 @@ from cye.envs.coverage_cells import (
     Cell,
     EdgePass,
     WallRun,
+    band_area,
     edge_passes,
     entry_exit,
     lane_cells,
@@ -199,6 +207,10 @@ WALL_FIX_SIGMA = (0.01, math.radians(0.5))
 #: A trip to the dock with the pose more uncertain than this (m) first fixes it against the wall
 #: nearest the dock, from this far (m) off it (`_home_fix`).
 HOME_FIX_SIGMA, HOME_FIX_STANDOFF = 0.05, 0.55
+#: About what a corner trip (`_corner_trip`) leaves the position uncertainty at (m): the way
+#: from its first fix to its second, and back, errs again. A tighter bound sends the robot to
+#: the dock, which re-zeroes it.
+CORNER_SIGMA = 0.06
 #: Bump marks within this distance (m) of a robot they cut off from the room (or pin where it
 #: stands, once per spot of PINNED_SPOT m) are forgotten.
 WALLED_IN, PINNED_SPOT = 1.0, 0.5
@@ -243,8 +255,12 @@ FIX_STANDOFF, FIX_MERGE = 0.1, 0.3
 FIX_SPOTS, FIX_CLEARANCE, TOW_ROOM = (-0.5, -0.25, 0.0, 0.25, 0.5), 0.3, 0.35
 #: An edge run is still driven when at least MIN_NEEDED m of its band (EDGE_BAND m wide) needs it.
 EDGE_BAND, MIN_NEEDED = 0.24, 0.25
+#: After the lanes round, a pass is driven only if its band (PASS_BAND m wide about its path)
+#: holds at least MIN_PASS_GAIN m² of floor still to sweep: the way there and its turns cost
+#: about as much as a pass that sweeps many times more.
+PASS_BAND, MIN_PASS_GAIN = 0.205, 0.1
 #: Steps that are decisions, taken on the next tick (after a back-off, an escape, a fix trip).
-CONTROL_STEPS = ("next", "replan", "rehome", "leave", "lost", "resume")
+CONTROL_STEPS = ("next", "replan", "rehome", "check", "leave", "lost", "resume")
 #: Speed (m/s) of the short straight hops between lanes.
 HOP_SPEED = 0.3
 #: A bump felt while steering faster than this (rad/s) is taken for the wagon's swing, not
@@ -351,6 +367,7 @@ class AreaCoverageController(Controller):
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
         self.current: Any = None
+        self._thorough = False  # rounds again, with the passes MIN_PASS_GAIN left out
         self.lanes: list[np.ndarray] = []
         self.edge_path: np.ndarray | None = None
         self.steps: list[tuple[Any, ...]] = []
@@ -367,7 +384,7 @@ class AreaCoverageController(Controller):
         self._homing = False
         self._home_hold = -math.inf  # no trip to the dock before this time (s)
         self._fix_hold = -math.inf  # no fix trip (`_fix_trip`) before this time (s)
-        self._trip_fixes = 0  # wall fixes made before the fix trip under way
+        self._trip_fixes = 0  # wall fixes there are to be once the fix trip under way is done
         self._dock_try = 0  # 0: the dock itself; k: the k-th DOCK_SEARCH spot
         self._home_bumps = self._home_turn_bumps = 0
         self._blocked: list[tuple[float, float]] = []  # entries it could not turn into
@@ -482,6 +499,13 @@ class AreaCoverageController(Controller):
             cells = [c for c in cells if c.length / len(c.stretches) >= MIN_MEAN_LANE]
         return cells
 
+    def _gain(self, variant: np.ndarray | tuple[np.ndarray, ...]) -> float:
+        """Floor (m²) still to sweep in the `PASS_BAND` of a pass driven as `variant` (a
+        cell's lanes, or a run's path)."""
+        paths = list(variant) if isinstance(variant, tuple) else [variant]
+        need = self._reachable & ~self.belief.swept
+        return band_area(paths, need, self.nav.grid, PASS_BAND)
+
     def _still_needed(self, path: np.ndarray) -> bool:
         need = self._reachable & ~self.belief.swept
         return still_needed(path, need, self.nav.grid, EDGE_BAND) >= MIN_NEEDED
@@ -571,6 +595,8 @@ class AreaCoverageController(Controller):
                 self._ends = entry_exit(variant)
                 if edge and not self._still_needed(variant):
                     continue  # an earlier pass (a parallel side's) swept its band
+                if self.round > 0 and not self._thorough and self._gain(variant) < MIN_PASS_GAIN:
+                    continue  # getting there costs more than it sweeps
                 if isinstance(self.current, Cell):
                     self.lanes = list(variant)
                     self.edge_path = None
@@ -594,6 +620,9 @@ class AreaCoverageController(Controller):
                 return
             self.round += 1
             self._blocked = []
+            if self.round >= len(ROUNDS) and not self._thorough:
+                self._thorough = True  # the rounds after the lanes again, every pass this time
+                self.round = 1
             if self.round >= len(ROUNDS):
                 self._finish()
                 return
@@ -1189,31 +1218,80 @@ class AreaCoverageController(Controller):
 
     def _re_zero(self, s: Sense, bound: float) -> None:
         """Put the pose right before going on: where only its heading has grown too uncertain
-        (the position within `bound`), with a wall fix against the nearest face (`_fix_trip`),
-        else at the dock; then resume here (the check point)."""
-        trip = self._fix_trip(s) if s.position_sigma <= bound else None
+        (the position within `bound`), with a wall fix against the nearest face (`_fix_trip`);
+        else, for a bound above `CORNER_SIGMA`, against two faces square to each other
+        (`_corner_trip`) where they are nearer than the dock; else at the dock; then resume
+        here (the check point)."""
+        trip, fixes = None, 0
+        if s.position_sigma <= bound:
+            trip, fixes = self._fix_trip(s), 1
+        elif bound > CORNER_SIGMA:
+            trip, fixes = self._corner_trip(s), 2
+        self._take_trip(s, trip, fixes)
+
+    def _take_trip(self, s: Sense, trip: list[tuple[Any, ...]] | None, fixes: int) -> None:
+        """Set off on a fix trip that makes `fixes` wall fixes, then resume here (the check
+        point); without a trip, to the dock."""
         if trip is None:
             self._go_home(s)
             return
         self.checkpoint = (s.x, s.y)
-        self._trip_fixes = self.wall_fixes
+        self._trip_fixes = self.wall_fixes + fixes
         self._run(s, [*trip, ("resume",)])
 
     def _fix_trip(self, s: Sense) -> list[tuple[Any, ...]] | None:
         """Steps of a trip to the nearest face (a room wall, a side of furniture) to fix the
-        heading against it, from `HOME_FIX_STANDOFF` m in front of it across from the robot,
-        where the map has room to turn and nothing between the spot and the face; None when
-        there is no such face, or a recent trip fixed nothing."""
+        heading against it (`_nearest_fix`); None when there is none, or a recent trip fell
+        short of its fixes."""
         if s.t < self._fix_hold:
             return None
-        span = self._fix_half_span
+        best = self._nearest_fix(s.x, s.y)
+        if best is None:
+            return None
+        _, spot, face = best
+        return [("goto", spot, face.outward), ("fix",)]
+
+    def _corner_trip(self, s: Sense) -> list[tuple[Any, ...]] | None:
+        """Steps of a trip that fixes both coordinates (and the heading) against two faces
+        square to each other, the nearer one first: the Cye's check point, which puts the
+        pose right as the dock does. None when there are no such faces, a recent trip fell
+        short of its fixes, or the way there and back is no shorter than to the dock's."""
+        if s.t < self._fix_hold or self.dock is None:
+            return None
+        margin = 2.0 * s.position_sigma
+        here = (s.x, s.y)
+        best: tuple[float, list[tuple[Any, ...]]] | None = None
+        for first in (0, 1):
+            a = self._nearest_fix(*here, margin=margin, axis=first)
+            if a is None:
+                continue
+            b = self._nearest_fix(*a[1], margin=margin, axis=1 - first)
+            if b is None:
+                continue
+            length = a[0] + b[0] + math.dist(b[1], here)
+            if best is None or length < best[0]:
+                goto_a, goto_b = (("goto", f[1], f[2].outward) for f in (a, b))
+                best = (length, [goto_a, ("fix",), goto_b, ("fix",)])
+        if best is None or best[0] >= 2.0 * math.dist(here, self.dock[:2]):
+            return None
+        return best[1]
+
+    def _nearest_fix(
+        self, x: float, y: float, margin: float = 0.0, axis: int | None = None
+    ) -> tuple[float, tuple[float, float], Face] | None:
+        """The nearest spot to (x, y) to fix the pose against a face (of `axis` across, if
+        given) from: `HOME_FIX_STANDOFF` m in front of it, across from (x, y), `margin` m
+        more than `_fix_half_span` from its ends (a pose that far off still meets it), where
+        the map has room to turn and nothing between the spot and the face: (the distance,
+        the spot, the face), or None."""
+        span = self._fix_half_span + margin
         best: tuple[float, tuple[float, float], Face] | None = None
         for face in self.faces:
-            if face.hi - face.lo < 2.0 * span:
+            if face.hi - face.lo < 2.0 * span or axis not in (None, face.axis):
                 continue
-            along = min(max(s.y if face.axis == 0 else s.x, face.lo + span), face.hi - span)
+            along = min(max(y if face.axis == 0 else x, face.lo + span), face.hi - span)
             spot = self._fix_spot(face, along)
-            distance = math.hypot(spot[0] - s.x, spot[1] - s.y)
+            distance = math.hypot(spot[0] - x, spot[1] - y)
             if best is not None and distance >= best[0]:
                 continue
             if self._clearance_at(*spot) < TURN_CLEARANCE or not self._clear_before(
@@ -1221,10 +1299,7 @@ class AreaCoverageController(Controller):
             ):
                 continue
             best = (distance, spot, face)
-        if best is None:
-            return None
-        _, spot, face = best
-        return [("goto", spot, face.outward), ("fix",)]
+        return best
 
     def _go_home(self, s: Sense) -> None:
         """Drive to the dock (or, looking for a missed one, to the next `DOCK_SEARCH` spot
@@ -1379,7 +1454,7 @@ class AreaCoverageController(Controller):
                 room_wall = wall_run and self.current.face in self.wall_faces
                 after = ("rehome",) if room_wall and can_home else ("leave",)
             else:
-                after = ("rehome",) if can_home else ("replan",)
+                after = ("check",) if can_home else ("replan",)
         self._run(s, [("reverse", BACKOFF_TIME), after])
         return -BACKOFF_SPEED, 0.0
 
@@ -1403,10 +1478,12 @@ class AreaCoverageController(Controller):
                     self._advance(s)
             elif kind == "next":
                 self._advance(s)
-            elif kind == "resume":  # back from a fix trip (one that fixed nothing: the dock next)
-                if self.wall_fixes == self._trip_fixes:
+            elif kind == "resume":  # back from a fix trip (one short of its fixes: the dock next)
+                if self.wall_fixes < self._trip_fixes:
                     self._fix_hold = s.t + HOME_HOLD
                 self._replan(s, self.checkpoint)
+            elif kind == "check":  # the pose is off: against two faces, or at the dock
+                self._take_trip(s, self._corner_trip(s), 2)
             elif kind == "replan":
                 if not self._stuck(s):
                     self._replan(s)

@@ -508,6 +508,21 @@ def still_needed(path: np.ndarray, need: np.ndarray, grid: OccupancyGrid, band: 
     return float(flags.mean()) * line.length
 
 
+def band_area(
+    paths: Sequence[np.ndarray], need: np.ndarray, grid: OccupancyGrid, band: float
+) -> float:
+    """Area (m²) of `need`ed cells whose centres lie within `band` / 2 of any of `paths` (the
+    floor a pass would sweep that is still to sweep)."""
+    lines = [np.asarray(p, dtype=float) for p in paths]
+    lines = [p for p in lines if len(p) >= 2]
+    if not lines:
+        return 0.0
+    rows, cols = np.nonzero(need)
+    x, y = grid.cell_to_world(rows, cols)
+    area = shapely.MultiLineString(lines).buffer(band / 2)
+    return float(shapely.contains_xy(area, x, y).sum()) * grid.resolution**2
+
+
 # ----------------------------------------------------------------------------- cells
 def lane_cells(
     grid: OccupancyGrid,

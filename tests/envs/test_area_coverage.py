@@ -172,6 +172,41 @@ def test_a_pass_that_swept_nothing_new_is_not_planned_again_in_its_round(empty_r
     assert min(np.hypot(*(np.array(entries) - end).T)) > 0.3
 
 
+def test_a_pass_after_the_lanes_that_would_sweep_next_to_nothing_waits_for_the_rounds_again(
+    empty_room,
+):
+    # the way to a pass and its turns cost about as much as a pass that sweeps much more: the
+    # rounds after the lanes leave out what sweeps less than MIN_PASS_GAIN, then do it all
+    from cye.envs.area_coverage import MIN_PASS_GAIN
+    from cye.envs.coverage_cells import EdgePass, order_passes
+
+    ctrl, sense = _controller(empty_room)
+    small = EdgePass(np.array([[1.0, 2.0], [4.0, 2.0]]))
+    large = EdgePass(np.array([[1.0, 3.5], [4.0, 3.5]]))
+    grid, swept = ctrl.nav.grid, ctrl.belief.swept
+    swept[:] = True
+    row = grid.world_to_cell(0.0, 2.0)[0]
+    x0, x1 = grid.world_to_cell(2.0, 0.0)[1], grid.world_to_cell(2.4, 0.0)[1]
+    swept[row - 1 : row + 2, x0:x1] = False  # a patch of 0.4 m by 0.15 m on the small one
+    swept[grid.world_to_cell(0.0, 3.4)[0] : grid.world_to_cell(0.0, 3.6)[0], :] = False
+    ctrl.round = EDGES
+    ctrl.plan = order_passes([small, large], (sense.x, sense.y))
+    assert ctrl.plan[0][0] is small  # the nearer one, and its band has a patch to sweep
+    assert 0.0 < ctrl._gain(small.path) < MIN_PASS_GAIN and ctrl._still_needed(small.path)
+    ctrl._advance(sense)
+    assert ctrl.current is large and ctrl.round == EDGES
+    # once every round is done, the rounds after the lanes again, every pass this time
+    ctrl._passes = lambda kind: [small]
+    ctrl.round, ctrl.plan = LAST, []
+    ctrl._advance(sense)
+    assert ctrl.current is small and ctrl.round == WALLS
+    assert ctrl.status is PrimitiveStatus.RUNNING
+    ctrl.plan = []
+    ctrl.round = LAST
+    ctrl._advance(sense)  # and after those, the run ends
+    assert ctrl.status is not PrimitiveStatus.RUNNING
+
+
 def test_fruitless_replans_leave_a_round_for_the_next_and_end_the_run_only_in_the_last(
     empty_room,
 ):

@@ -8,6 +8,7 @@ from shapely.geometry import LineString
 from cye.envs.coverage_cells import (
     Cell,
     EdgePass,
+    band_area,
     edge_passes,
     island_hulls,
     lane_cells,
@@ -194,6 +195,21 @@ def test_a_pass_whose_band_is_swept_is_no_longer_needed():
     assert still_needed(path, need, grid, 0.24) == pytest.approx(1.5, abs=0.06)
     need[:, :] = False
     assert still_needed(path, need, grid, 0.24) == 0.0
+
+
+def test_the_floor_a_pass_would_sweep_is_what_its_band_holds_still_to_sweep():
+    grid = room()
+    lane = np.array([[1.0, 2.0], [4.0, 2.0]])
+    need = ~grid.occupied
+    assert band_area([lane], need, grid, 0.2) == pytest.approx(3.0 * 0.2, rel=0.1)
+    # two lanes of a cell count each band once, however the band is split among them
+    other = lane + [0.0, 1.0]
+    assert band_area([lane, other], need, grid, 0.2) == pytest.approx(1.2, rel=0.1)
+    need[:, : int(2.5 / RES)] = False  # swept up to x = 2.5
+    assert band_area([lane], need, grid, 0.2) == pytest.approx(1.5 * 0.2, rel=0.1)
+    need[:, :] = False
+    assert band_area([lane], need, grid, 0.2) == 0.0
+    assert band_area([], ~grid.occupied, grid, 0.2) == 0.0
 
 
 def test_passes_are_ordered_by_the_nearest_entry():

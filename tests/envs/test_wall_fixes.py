@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from cye.envs.area_coverage import CORNER_SIGMA
 from cye.envs.pose_uncertainty import PoseUncertainty
 from cye.types import AreaCoverage, Continue
 
@@ -191,6 +192,22 @@ def test_a_crawl_that_finds_no_wall_where_the_map_has_one_sends_the_robot_home()
     env.close()
 
 
+def test_driving_into_a_wall_the_map_has_puts_the_pose_right_against_two_walls_near_it():
+    # the wall says the pose is off; two faces square to each other put both coordinates
+    # right, nearer than the dock (the crawls' slack tells a pose too far off: then the dock)
+    env, ctrl, s = _covering_empty_room((5.7, 4.0, 0.0))  # 0.3 m from the east wall, facing it
+    lane = ("line", np.array([4.0, 4.0]), np.array([5.8, 4.0]), 0.8)
+    ctrl.phase, ctrl.step, ctrl.steps = "drive", lane, []
+    ctrl._bumped(replace(s, bumped=True))
+    assert ctrl.phase == "reverse" and ctrl.steps == [("check",)]
+    assert len(ctrl.nav.bumps) == 0  # the wall is on the map already: no mark
+    ctrl._run(s, [("check",)])
+    ctrl.tick(s, env.decision_period)
+    assert not ctrl._homing and ctrl.steps[-1] == ("resume",)
+    assert [k[0] for k in ctrl.steps].count("fix") == 2
+    env.close()
+
+
 def test_an_uncertain_hop_to_the_next_lane_towards_a_wall_close_ahead_fixes_against_it_first():
     env, ctrl, s = _covering_empty_room((3.0, 4.4, 0.0))  # a lane end, 0.6 m from the north wall
     north = np.array([3.0, 4.565])  # the next lane: a hop north
@@ -309,9 +326,30 @@ def test_a_heading_grown_uncertain_is_fixed_against_the_nearest_wall_instead_of_
             break
     assert env.wall_fixes == 1 and ctrl.rehomes == 0
     assert env.pose_uncertainty.heading_sigma < math.radians(1.0)
-    # the position as uncertain too: one fix puts right one coordinate, the dock both
-    env, ctrl, s = _covering_empty_room((3.0, 4.0, 0.0))
+    env.close()
+
+
+def test_a_position_grown_uncertain_is_fixed_against_two_walls_nearer_than_the_dock():
+    # one fix puts right one coordinate; two, against walls square to each other, both (the
+    # Cye's check point), nearer than the dock at (0.9, 0.75)
+    env, ctrl, s = _covering_empty_room((4.5, 4.0, 0.0))
     ctrl._re_zero(replace(s, position_sigma=0.3, heading_sigma=0.1), ctrl.rehome_sigma)
+    assert not ctrl._homing and ctrl.checkpoint == (s.x, s.y)
+    assert [k[0] for k in ctrl.steps].count("fix") == 2 and ctrl.steps[-1] == ("resume",)
+    for _ in range(int(60.0 / env.decision_period)):
+        env.step(Continue())
+        if ctrl.step is not None and ctrl.step[0] == "resume":
+            break
+    assert env.wall_fixes == 2 and ctrl.rehomes == 0
+    true, odo = env.true_pose, env.odometry
+    assert math.hypot(odo.x - true.x, odo.y - true.y) < 0.03
+    assert env.pose_uncertainty.position_sigma < CORNER_SIGMA
+    # not for a bound tighter than what the trip leaves (the edge runs'), nor near the dock
+    env, ctrl, s = _covering_empty_room((4.5, 4.0, 0.0))
+    ctrl._re_zero(replace(s, position_sigma=0.3), ctrl.edge_sigma)
+    assert ctrl._homing and ctrl.steps[-1] == ("docked",)
+    env, ctrl, s = _covering_empty_room((1.5, 1.5, 0.0))
+    ctrl._re_zero(replace(s, position_sigma=0.3), ctrl.rehome_sigma)
     assert ctrl._homing and ctrl.steps[-1] == ("docked",)
     env.close()
 
