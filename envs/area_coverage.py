@@ -46,9 +46,9 @@ bumped).
 A bump always makes the robot back off a little first. Driving ahead into something new, it puts
 it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
 wall) says the pose is off: the robot puts it right (two wall fixes, or the dock: below); a bump
-while turning (the swinging wagon) drops
-that way into the pass for the round, and a second one where the first came makes the robot back
-out of the spot first (every plan from there turns there). Which of the two a bump is, the robot
+while turning (the swinging wagon) drops that way into the pass for the round, and a second one
+where the first came makes the robot back out of the spot first (every plan from there turns
+there). Which of the two a bump is, the robot
 tells by what it was doing (the turn rate it asked for), not by how fast the impact spun it: a
 corner clipped driving straight yaws the robot like a turn. Replans are bounded: `max_replans`
 (12) in a row without the swept floor growing leave the rest of a round to the next ones; in the
@@ -1253,8 +1253,8 @@ class AreaCoverageController(Controller):
 
     def _corner_trip(self, s: Sense) -> list[tuple[Any, ...]] | None:
         """Steps of a trip that fixes both coordinates (and the heading) against two faces
-        square to each other, the nearer one first: the Cye's check point, which puts the
-        pose right as the dock does. None when there are no such faces, a recent trip fell
+        square to each other, the nearer one first: the Cye's corner checkpoint, which puts
+        the pose right as the dock does. None when there are no such faces, a recent trip fell
         short of its fixes, or the way there and back is no shorter than to the dock's."""
         if s.t < self._fix_hold or self.dock is None:
             return None

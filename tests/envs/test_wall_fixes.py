@@ -1,8 +1,9 @@
 """Wall fixes, the Cye's checkpoints: pushing into a wall squares the robot up against it, which
 fixes its heading and the coordinate across the wall; a bump sooner than the wall fixes nothing
 and marks nothing; a trip to the dock with an uncertain position touches the two walls by the
-dock first; a run beside each wall, close enough for the nozzle to clean the band along it,
-begins with a fix against that wall. On by default."""
+dock first, and a position grown uncertain is fixed against two walls nearer than the dock; a
+run beside each wall, close enough for the nozzle to clean the band along it, begins with a fix
+against that wall. On by default."""
 
 import math
 from dataclasses import replace
@@ -194,7 +195,8 @@ def test_a_crawl_that_finds_no_wall_where_the_map_has_one_sends_the_robot_home()
 
 def test_driving_into_a_wall_the_map_has_puts_the_pose_right_against_two_walls_near_it():
     # the wall says the pose is off; two faces square to each other put both coordinates
-    # right, nearer than the dock (the crawls' slack tells a pose too far off: then the dock)
+    # right, nearer than the dock (a crawl that meets no wall where the map has one sends the
+    # robot on to the dock: above)
     env, ctrl, s = _covering_empty_room((5.7, 4.0, 0.0))  # 0.3 m from the east wall, facing it
     lane = ("line", np.array([4.0, 4.0]), np.array([5.8, 4.0]), 0.8)
     ctrl.phase, ctrl.step, ctrl.steps = "drive", lane, []
@@ -331,7 +333,7 @@ def test_a_heading_grown_uncertain_is_fixed_against_the_nearest_wall_instead_of_
 
 def test_a_position_grown_uncertain_is_fixed_against_two_walls_nearer_than_the_dock():
     # one fix puts right one coordinate; two, against walls square to each other, both (the
-    # Cye's check point), nearer than the dock at (0.9, 0.75)
+    # Cye's corner checkpoint), nearer than the dock at (0.9, 0.75)
     env, ctrl, s = _covering_empty_room((4.5, 4.0, 0.0))
     ctrl._re_zero(replace(s, position_sigma=0.3, heading_sigma=0.1), ctrl.rehome_sigma)
     assert not ctrl._homing and ctrl.checkpoint == (s.x, s.y)
@@ -344,10 +346,12 @@ def test_a_position_grown_uncertain_is_fixed_against_two_walls_nearer_than_the_d
     true, odo = env.true_pose, env.odometry
     assert math.hypot(odo.x - true.x, odo.y - true.y) < 0.03
     assert env.pose_uncertainty.position_sigma < CORNER_SIGMA
+    env.close()
     # not for a bound tighter than what the trip leaves (the edge runs'), nor near the dock
     env, ctrl, s = _covering_empty_room((4.5, 4.0, 0.0))
     ctrl._re_zero(replace(s, position_sigma=0.3), ctrl.edge_sigma)
     assert ctrl._homing and ctrl.steps[-1] == ("docked",)
+    env.close()
     env, ctrl, s = _covering_empty_room((1.5, 1.5, 0.0))
     ctrl._re_zero(replace(s, position_sigma=0.3), ctrl.rehome_sigma)
     assert ctrl._homing and ctrl.steps[-1] == ("docked",)
