@@ -48,9 +48,9 @@ it on its map (`Navigator.add_bump`) and plans the round again; a bump the known
 wall) says the pose is off: the robot puts it right (two wall fixes, or the dock: below); a bump
 while turning (the swinging wagon) drops that way into the pass for the round, and a second one
 where the first came makes the robot back out of the spot first (every plan from there turns
-there). Which of the two a bump is, the robot
-tells by what it was doing (the turn rate it asked for), not by how fast the impact spun it: a
-corner clipped driving straight yaws the robot like a turn. Replans are bounded: `max_replans`
+there). Which of the two a bump is, the robot tells by what it was doing (the turn rate it
+asked for), not by how fast the impact spun it: a corner clipped driving straight yaws the
+robot like a turn. Replans are bounded: `max_replans`
 (12) in a row without the swept floor growing leave the rest of a round to the next ones; in the
 last round they begin the rounds again from the dock (the way there gets the robot out of where
 it is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
@@ -449,7 +449,7 @@ class AreaCoverageController(Controller):
     # ------------------------------------------------------------------ planning
     def _passes(self, kind: str) -> list[Any]:
         grid = self.nav.grid
-        need = self._reachable & ~self.belief.swept
+        need = self._need
         if not need.any():
             return []
         free = free_space_of(grid)
@@ -499,16 +499,19 @@ class AreaCoverageController(Controller):
             cells = [c for c in cells if c.length / len(c.stretches) >= MIN_MEAN_LANE]
         return cells
 
+    @property
+    def _need(self) -> np.ndarray:
+        """The reachable floor of the rectangle not yet believed swept (grid cells)."""
+        return self._reachable & ~self.belief.swept
+
     def _gain(self, variant: np.ndarray | tuple[np.ndarray, ...]) -> float:
         """Floor (m²) still to sweep in the `PASS_BAND` of a pass driven as `variant` (a
         cell's lanes, or a run's path)."""
         paths = list(variant) if isinstance(variant, tuple) else [variant]
-        need = self._reachable & ~self.belief.swept
-        return band_area(paths, need, self.nav.grid, PASS_BAND)
+        return band_area(paths, self._need, self.nav.grid, PASS_BAND)
 
     def _still_needed(self, path: np.ndarray) -> bool:
-        need = self._reachable & ~self.belief.swept
-        return still_needed(path, need, self.nav.grid, EDGE_BAND) >= MIN_NEEDED
+        return still_needed(path, self._need, self.nav.grid, EDGE_BAND) >= MIN_NEEDED
 
     def _replan(self, s: Sense, start: tuple[float, float] | None = None) -> None:
         """Plan the current round again for what is left (ordered from `start`, default: here)
@@ -559,7 +562,7 @@ class AreaCoverageController(Controller):
         is still to sweep."""
         if self.restarts >= self.max_restarts or self.dock is None:
             return False
-        left = int((self._reachable & ~self.belief.swept).sum())
+        left = int(self._need.sum())
         return left >= RESTART_SHARE * int(self._reachable.sum())
 
     def _stuck(self, s: Sense) -> bool:
@@ -1255,7 +1258,8 @@ class AreaCoverageController(Controller):
         """Steps of a trip that fixes both coordinates (and the heading) against two faces
         square to each other, the nearer one first: the Cye's corner checkpoint, which puts
         the pose right as the dock does. None when there are no such faces, a recent trip fell
-        short of its fixes, or the way there and back is no shorter than to the dock's."""
+        short of its fixes, or the way round them and back is no shorter than to the dock and
+        back."""
         if s.t < self._fix_hold or self.dock is None:
             return None
         margin = 2.0 * s.position_sigma
