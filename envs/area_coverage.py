@@ -32,16 +32,21 @@ much as a pass that sweeps far more. Once every round is done, the rounds after 
 again with every pass.
 
 A pass is a short sequence of steps: get to its entry (a planned Goto, or a short straight hop),
-turn in place to its heading, sweep it. Every turn in place is checked against the map with the
-wagon's predicted swing (`SweptBelief.swing_clear`) and ends with the robot at rest: setting off
-while still turning drags the wagon sideways and the wheels slip (bench/coverage.py measures
-it). Where the robot stands too close to something to turn, it first arcs clear of it; where
-no spot along its heading lets the wagon swing round either (pinned between a wall and a bump
-mark, the wagon jackknifed), it plans a multi-point turn: partial turns with short drives
-ahead or back between them (`_multi_point_turn`), or a partial turn and then on (or back) to
-the heading where both keep the wagon off the map by the multi-point turn's margin (a "lone
-pivot": planned on the trailer model to the centimetre, it is not tried again where one
-bumped).
+turn in place to its heading, sweep it. With `u_turns`, from a lane's end to the next lane of
+its cell, where that one runs back beside it, the robot goes round in one turn instead
+(`_u_turn`): through 180 degrees while its centre moves across, mostly while it faces across,
+so that it moves on only 2 cm (a half-circle would take it 8 cm on, into the wall the lane
+ends by). Faster, but off by default: with obstacles the map lacks it pinned the robot more
+often (docs/RESULTS.md, issue 12's notes). Every turn
+is checked against the map with the wagon's predicted swing (`SweptBelief.swing_clear`) and
+ends with the robot at rest: setting off while still turning drags the wagon sideways and the
+wheels slip (bench/coverage.py measures it). Where the robot stands too close to something to
+turn, it first arcs clear of it; where no spot along its heading lets the wagon swing round
+either (pinned between a wall and a bump mark, the wagon jackknifed), it plans a multi-point
+turn: partial turns with short drives ahead or back between them (`_multi_point_turn`), or a
+partial turn and then on (or back) to the heading where both keep the wagon off the map by the
+multi-point turn's margin (a "lone pivot": planned on the trailer model to the centimetre, it
+is not tried again where one bumped).
 
 A bump always makes the robot back off a little first. Driving ahead into something new, it puts
 it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
@@ -113,7 +118,7 @@ swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed s
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -220,6 +225,16 @@ STUCK_SHARE = 0.5
 #: Reversing, the wagon trails this far (m) behind its hitch, and keeps this clearance (m, on
 #: the map: its 0.195 m half-width less a grid cell) from what it would be pushed into.
 WAGON_REACH, WAGON_CLEARANCE = 0.45, 0.15
+#: A lane change is one turn (`_u_turn`) where the next lane runs back (within `U_TURN_ALIGN`
+#: rad) `U_TURN_SPACING` m beside the robot, beginning from `U_TURN_BEHIND` m behind it to
+#: `U_TURN_AHEAD` m ahead of it.
+U_TURN_ALIGN, U_TURN_SPACING, U_TURN_BEHIND, U_TURN_AHEAD = 0.15, (0.1, 0.35), 0.3, 0.03
+#: The power of the sine in the lane change's radius (`u_turn_radius`), and the integral of
+#: its next power over a half-turn (how far across a unit radius moves it).
+U_TURN_SHAPE = 8
+_SIN_POWER_INTEGRAL = (
+    2.0 * math.prod(range(2, U_TURN_SHAPE + 1, 2)) / math.prod(range(1, U_TURN_SHAPE + 2, 2))
+)
 #: Heading error (rad) beyond which the followers turn in place before driving on.
 ROTATE_FIRST = 0.35
 #: Turn rate (rad/s) in place.
@@ -313,8 +328,10 @@ class AreaCoverageController(Controller):
         belief: SweptBelief | None = None,
         walls: tuple[float, float, float, float] | None = None,
         furniture: Sequence[Face] = (),
+        u_turns: bool = False,
     ) -> None:
         super().__init__()
+        self.u_turns = u_turns
         self.nav = nav
         self.limits = replace(
             limits,
@@ -652,9 +669,41 @@ class AreaCoverageController(Controller):
             return
         lane = self.lanes[0]
         touch = self._wall_touch(s) or self._hop_fix(s, lane[0])
+        uturn = self._u_turn(s, lane) if self.u_turns and not touch else None
+        if uturn is not None:
+            self._run(s, [*uturn, ("sweep",)])
+            return
         self._run(s, [*touch, ("entry", lane[0], _heading(*lane)), ("sweep",)])
 
-    # ------------------------------------------------------------------ steps
+    def _u_turn(self, s: Sense, lane: np.ndarray) -> list[tuple[Any, ...]] | None:
+        """Steps of one turn on to the next lane, where it runs back beside this one: the
+        robot turns through 180 degrees while its centre moves across to the next lane
+        (`u_turn_radius`), instead of two turns in place and a hop between them. None where
+        the lanes do not lie so (the next one begins further on: the wagon would swing round
+        nearer the wall this lane ends by), or the way or the wagon's swing lacks room (then:
+        turn, hop, turn)."""
+        heading = _heading(*lane)
+        if abs(heading_error(s.theta + math.pi, heading)) > U_TURN_ALIGN:
+            return None
+        c, si = math.cos(s.theta), math.sin(s.theta)
+        dx, dy = lane[0][0] - s.x, lane[0][1] - s.y
+        along, left = dx * c + dy * si, -dx * si + dy * c
+        if not U_TURN_SPACING[0] <= abs(left) <= U_TURN_SPACING[1]:
+            return None
+        if not -U_TURN_BEHIND <= along <= U_TURN_AHEAD:
+            return None
+        sign, radius = math.copysign(1.0, left), u_turn_radius(abs(left))
+        # half-way round, furthest on: a little ahead and half-way across; then the next lane
+        on = radius(0.5 * math.pi) / (U_TURN_SHAPE + 1)
+        mid = (s.x + on * c - 0.5 * left * si, s.y + on * si + 0.5 * left * c)
+        end = (s.x - left * si, s.y + left * c)
+        if min(self._clearance_at(*mid), self._clearance_at(*end)) < TURN_CLEARANCE:
+            return None
+        turn = sign * math.pi
+        if not self.belief.swing_clear(s.x, s.y, s.theta, turn, self._occupied, radius=radius):
+            return None
+        return [("uturn", heading, sign, abs(left))]
+
     def _run(self, s: Sense, steps: list[tuple[Any, ...]]) -> None:
         """Replace the step queue with `steps` and start the first."""
         self.steps = list(steps)
@@ -706,6 +755,11 @@ class AreaCoverageController(Controller):
             self.phase = "rest"  # come to rest first: the wagon must not be coasting
             self._turn_sign = step[3] if len(step) > 3 else 0.0  # a planned pivot's way round
             self._turn_rate = self.limits.turn_rate
+            self._until = s.t + SETTLE_TIME
+            return
+        if kind == "uturn":
+            self.phase = "rest"  # as a turn in place, from rest
+            self._turn_sign = step[2]
             self._until = s.t + SETTLE_TIME
             return
         if kind == "line":
@@ -1407,7 +1461,7 @@ class AreaCoverageController(Controller):
             return 0.0, 0.0
         # what it was doing, not how the impact spun it: a corner clipped driving straight
         # yaws the robot as fast as a turn would
-        turning = self.phase == "turn" or abs(self._steering) > WAGON_BUMP_OMEGA
+        turning = self.phase in ("turn", "uturn") or abs(self._steering) > WAGON_BUMP_OMEGA
         after: tuple[Any, ...]
         if self._homing and turning:
             # the wagon swung into something on the way home: back out and try again, and
@@ -1494,7 +1548,7 @@ class AreaCoverageController(Controller):
             else:
                 self._go_home(s)
             return 0.0, 0.0
-        if s.bumped and self.phase in ("turn", "drive", "sweep"):
+        if s.bumped and self.phase in ("turn", "uturn", "drive", "sweep"):
             return self._bumped(s)
         if self.phase == "reverse":
             # a bump once under way backwards (or still stuck after REVERSE_SLEW s) is the wagon
@@ -1507,10 +1561,12 @@ class AreaCoverageController(Controller):
             return 0.0, 0.0
         if self.phase == "rest":
             if abs(s.omega) < REST_OMEGA and abs(s.v) < REST_V and s.t >= self._until:
-                self.phase = "turn"
+                self.phase = "uturn" if self.step[0] == "uturn" else "turn"
             return 0.0, 0.0
         if self.phase == "turn":
             return self._turn(s)
+        if self.phase == "uturn":
+            return self._uturn(s)
         if self.phase == "touch":
             return self._touch(s)
         if self.phase == "settle":
@@ -1585,12 +1641,35 @@ class AreaCoverageController(Controller):
         rate = min(self._turn_rate, math.sqrt(2.0 * TURN_BRAKE * abs(err)))
         return 0.0, math.copysign(max(0.25, rate), err)
 
+    def _uturn(self, s: Sense) -> tuple[float, float]:
+        """Go round on to the next lane (`_u_turn`): turning as a turn in place does, the
+        centre moving ahead at the turn rate times `u_turn_radius`, then come to rest."""
+        err = heading_error(s.theta, self.step[1])
+        if self._turn_sign * err < -0.5 * math.pi:  # still more than half-way to go
+            err += self._turn_sign * 2.0 * math.pi
+        if abs(err) < TURN_TOLERANCE or self._turn_sign * err < 0:
+            self.phase = "settle"
+            self._until = s.t + SETTLE_TIME
+            return 0.0, 0.0
+        rate = max(0.25, min(TURN_RATE, math.sqrt(2.0 * TURN_BRAKE * abs(err))))
+        self._steering = self._turn_sign * rate
+        return rate * u_turn_radius(self.step[3])(math.pi - abs(err)), self._steering
+
     @property
     def planned_path(self) -> np.ndarray | None:
         """Waypoints of what the robot follows now (for the map picture)."""
         if self.follower is not None:
             return self.follower.waypoints
         return None
+
+
+def u_turn_radius(spacing: float) -> Callable[[float], float]:
+    """The radius (m) a lane change's centre moves round where it has turned that far
+    (rad, 0 to pi): R sin^n, n = `U_TURN_SHAPE`, which moves it `spacing` m across but only
+    R / (n + 1) on (a half-circle would take it on by half the spacing, and its chassis into
+    the wall the lane ends by): it moves mostly while it faces across."""
+    scale = spacing / _SIN_POWER_INTEGRAL
+    return lambda turned: scale * math.sin(turned) ** U_TURN_SHAPE
 
 
 def _same_spot(s: Sense, spots: Sequence[tuple[float, float]]) -> bool:

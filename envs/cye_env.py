@@ -148,6 +148,10 @@ class CyeEnv(gym.Env):
             walls nearest the dock on the way there, and into each wall before the run that
             cleans the band along it (`cye.envs.area_coverage`). On by default;
             bench/coverage.py measures the robot without them beside it.
+        u_turns: AreaCoverage goes from a lane to the next one beside it in one turn (through
+            180 degrees while it moves across) instead of two turns in place and a hop. Off
+            by default: faster in rooms whose obstacles the map has, but with unknown ones it
+            pinned the robot more often.
         max_unknown_obstacles: slots for obstacles that are not on the robot's map.
         trajectory_length: how many poses of the true and odometry trajectories to keep.
     """
@@ -184,6 +188,7 @@ class CyeEnv(gym.Env):
         dock_capture: float = 0.15,
         dock_capture_heading: float = math.radians(15.0),
         wall_fixes: bool = True,
+        u_turns: bool = False,
         max_unknown_obstacles: int = 4,
         trajectory_length: int = 20000,
     ) -> None:
@@ -208,6 +213,7 @@ class CyeEnv(gym.Env):
         for name, flag in (
             ("self_calibrate", self_calibrate),
             ("wall_fixes", wall_fixes),
+            ("u_turns", u_turns),
             ("include_coverage_map", include_coverage_map),
             ("range_sensors", range_sensors),
         ):
@@ -222,6 +228,7 @@ class CyeEnv(gym.Env):
         self.slip_per_metre = slip_per_metre
         self.self_calibrate = self_calibrate
         self.wall_fixes_enabled = wall_fixes
+        self.u_turns = u_turns
         self.rehome_sigma = rehome_sigma
         self.rehome_heading = rehome_heading
         self.dock_capture = (dock_capture, dock_capture_heading)
@@ -486,6 +493,7 @@ class CyeEnv(gym.Env):
                 belief=self._resumed_belief(p),
                 walls=(0.0, 0.0, *self.world.room.size) if self.wall_fixes_enabled else None,
                 furniture=self._furniture_faces,
+                u_turns=self.u_turns,
             )
         else:
             assert isinstance(p, Move | Turn)

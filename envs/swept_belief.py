@@ -22,6 +22,9 @@ import numpy as np
 
 from .occupancy import OccupancyGrid
 
+#: The radius (m) a turn's centre moves round: one for the whole turn, or one for each angle
+#: (rad) turned so far.
+Radius = float | Callable[[float], float]
 #: How far (m) the wagon's predicted swing must keep off what the map marks (`swing_clear`).
 SWING_MARGIN = 0.06
 
@@ -77,23 +80,35 @@ class SweptBelief:
         ok = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
         self.swept[rows[ok], cols[ok]] = True
 
-    def _turning(self, theta: float, phi: float, turn: float) -> Iterator[tuple[float, float]]:
-        """(robot heading, wagon heading) every 0.05 rad of a turn in place by `turn` (rad,
-        signed): the trailer model with v = 0."""
+    def _turning(
+        self, theta: float, phi: float, turn: float, radius: Radius = 0.0
+    ) -> Iterator[tuple[float, float, float, float]]:
+        """(x, y offset of the robot from where it began, its heading, the wagon's heading)
+        every 0.05 rad of a turn by `turn` (rad, signed) on which the robot's centre moves
+        ahead round `radius` m (0: a turn in place, v = 0; a function: the radius where the
+        robot has turned that far, rad): the trailer model."""
         n = max(1, int(math.ceil(abs(turn) / 0.05)))
         step = turn / n
-        for _ in range(n):
+        x = y = 0.0
+        for k in range(n):
+            r = radius((k + 0.5) * abs(step)) if callable(radius) else radius
+            ahead = r * abs(step)  # v dt
             d = math.atan2(math.sin(theta - phi), math.cos(theta - phi))
-            phi += -self.hitch * step * math.cos(d) / self.trailer_length
+            phi += (ahead * math.sin(d) - self.hitch * step * math.cos(d)) / self.trailer_length
+            x += ahead * math.cos(theta + 0.5 * step)
+            y += ahead * math.sin(theta + 0.5 * step)
             theta += step
             phi = self._limited(theta, phi)
-            yield theta, phi
+            yield x, y, theta, phi
 
-    def phi_after_turn(self, theta: float, turn: float, phi: float | None = None) -> float:
-        """The wagon's heading the trailer model predicts after turning in place by `turn`
-        from heading `theta` (wagon at `phi`, default: where the model has it now)."""
+    def phi_after_turn(
+        self, theta: float, turn: float, phi: float | None = None, radius: Radius = 0.0
+    ) -> float:
+        """The wagon's heading the trailer model predicts after turning by `turn` from heading
+        `theta` (wagon at `phi`, default: where the model has it now), in place or moving ahead
+        round `radius` (`_turning`)."""
         wagon = (theta if self.phi is None else self.phi) if phi is None else phi
-        for _, after in self._turning(theta, wagon, turn):
+        for *_, after in self._turning(theta, wagon, turn, radius):
             wagon = after
         return wagon
 
@@ -106,17 +121,20 @@ class SweptBelief:
         occupied: Callable[[np.ndarray], np.ndarray],
         margin: float = SWING_MARGIN,
         phi: float | None = None,
+        radius: Radius = 0.0,
     ) -> bool:
-        """Whether turning in place by `turn` (rad, signed) at (x, y) keeps the wagon, as the
-        trailer model predicts it (from `phi`, default: where the model has it now), `margin`
-        m off the cells `occupied` reports for (N, 2) points."""
+        """Whether turning by `turn` (rad, signed) from (x, y), in place or moving ahead
+        round `radius` (`_turning`), keeps the wagon, as the trailer model predicts it (from
+        `phi`, default: where the model has it now), `margin` m off the cells `occupied`
+        reports for (N, 2) points."""
         wagon = (theta if self.phi is None else self.phi) if phi is None else phi
         along = np.array([-0.08, -0.265, -0.45 - margin])  # the canister, from the pin back
         side = np.array([-0.195 - margin, 0.0, 0.195 + margin])
         a, b = np.meshgrid(along, side)
         a, b = a.ravel(), b.ravel()
-        for heading, wagon_heading in self._turning(theta, wagon, turn):
-            hx, hy = x - self.hitch * math.cos(heading), y - self.hitch * math.sin(heading)
+        for dx, dy, heading, wagon_heading in self._turning(theta, wagon, turn, radius):
+            hx = x + dx - self.hitch * math.cos(heading)
+            hy = y + dy - self.hitch * math.sin(heading)
             c, s_ = math.cos(wagon_heading), math.sin(wagon_heading)
             pts = np.stack([hx + a * c - b * s_, hy + a * s_ + b * c], axis=1)
             if occupied(pts).any():

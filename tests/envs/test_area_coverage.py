@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from cye.envs.area_coverage import BACKOFF_SPEED, ROUNDS
+from cye.envs.area_coverage import BACKOFF_SPEED, ROUNDS, TURN_TOLERANCE
 from cye.envs.rollout import run_primitive
 from cye.types import AreaCoverage, PrimitiveStatus, Vacuum
 
@@ -57,6 +57,62 @@ def test_a_covered_rectangle_succeeds_and_says_how_much_it_believes_covered(empt
     assert prim["status"] == "succeeded" and prim["outcome"] == "covered"
     assert prim["covered"] >= 0.9  # its own belief, from odometry and the wagon model
     assert empty_room.coverage.fraction_of(2.0, 1.5, 4.0, 3.5) >= 0.9  # the truth agrees
+
+
+@pytest.mark.parametrize("u_turns", [True, False])
+def test_with_u_turns_the_robot_goes_on_to_the_next_lane_beside_it_in_one_turn(
+    u_turns, monkeypatch
+):
+    # two turns in place and a hop between them took about 5 s a lane; one turn through 180
+    # degrees while moving across does the same in one turn's time (off by default)
+    from cye.envs.area_coverage import AreaCoverageController
+    from cye.envs.drive import heading_error
+
+    starts = []  # where each lane after such a turn begins, and that lane
+    tick = AreaCoverageController.tick
+
+    def watched(self, s, dt):
+        came_round = self.phase == "settle" and self.step is not None and self.step[0] == "uturn"
+        out = tick(self, s, dt)
+        if came_round and self.phase == "sweep":
+            starts.append((s.x, s.y, s.theta, np.array(self.lanes[0])))
+        return out
+
+    monkeypatch.setattr(AreaCoverageController, "tick", watched)
+    env = gym.make("cye/Interactive-v0", room="empty_room", u_turns=u_turns).unwrapped
+    env.reset(seed=1, options={"start": (1.5, 1.5, 0.0)})
+    env.step(Vacuum(on=True))
+    run = run_primitive(env, AreaCoverage(2.0, 1.5, 4.0, 3.5))
+    assert run.info["primitive"]["outcome"] == "covered"
+    assert env.coverage.fraction_of(2.0, 1.5, 4.0, 3.5) >= 0.9
+    env.close()
+    if not u_turns:
+        assert starts == []
+        return
+    assert len(starts) >= 8  # 2 m across, lanes 0.165 m apart: nearly every change
+    for x, y, theta, (a, b) in starts:  # on the lane's line, facing along it
+        u = (b - a) / np.hypot(*(b - a))
+        assert abs(-(x - a[0]) * u[1] + (y - a[1]) * u[0]) < 0.03
+        assert abs(heading_error(theta, math.atan2(u[1], u[0]))) < TURN_TOLERANCE + 0.02
+        assert (np.array([x, y]) - a) @ u < 0.03  # not past its beginning
+
+
+def test_a_half_circle_is_planned_only_where_the_next_lane_runs_back_beside_this_one(empty_room):
+    ctrl, sense = _controller(empty_room)  # at (2, 2) facing east
+    ctrl.belief.phi = 0.0
+    back = np.array([[2.0, 2.165], [0.5, 2.165]])
+    assert ctrl._u_turn(sense, back) == [("uturn", math.pi, 1.0, pytest.approx(0.165))]
+    right = np.array([[2.0, 1.835], [0.5, 1.835]])
+    assert ctrl._u_turn(sense, right) == [("uturn", math.pi, -1.0, pytest.approx(0.165))]
+    # one that begins a little behind: the robot sweeps on to its beginning
+    assert ctrl._u_turn(sense, np.array([[1.8, 2.165], [0.5, 2.165]]))[0][0] == "uturn"
+    # not for one that begins further on (the wagon would swing round nearer the wall the
+    # lane ends by), one the same way, one further across, nor where the wagon lacks room
+    assert ctrl._u_turn(sense, np.array([[2.2, 2.165], [0.5, 2.165]])) is None
+    assert ctrl._u_turn(sense, np.array([[2.0, 2.165], [3.5, 2.165]])) is None
+    assert ctrl._u_turn(sense, np.array([[2.0, 2.6], [0.5, 2.6]])) is None
+    by_wall = replace_pose(sense, 5.8, 2.0, 0.0)
+    assert ctrl._u_turn(by_wall, np.array([[5.8, 2.165], [1.0, 2.165]])) is None
 
 
 def test_a_boxed_in_robot_ends_partial_within_its_replanning_bound(empty_room):
@@ -404,7 +460,6 @@ def test_a_corner_clipped_driving_straight_goes_on_the_map_though_the_impact_spi
     ctrl._bumped(replace(sense, omega=1.2, bumped=True))
     assert empty_room.nav.bumps == []
     assert ctrl.skipped[-1][1] == "bumps while turning"
-
 
 
 def test_a_second_bump_turning_where_the_first_came_backs_the_robot_out_of_the_spot(empty_room):

@@ -120,6 +120,25 @@ def test_the_wagon_swing_is_predicted_against_a_wall_behind():
     assert belief.swing_clear(1.6, 1.0, 0.0, math.pi, occupied)
 
 
+def test_a_turn_round_a_circle_is_checked_where_the_robot_goes_on_it():
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 20:] = True  # a wall at x > 1.0
+    belief = SweptBelief(OccupancyGrid(occ, 0.05))
+
+    def occupied(pts):
+        cols = np.clip(np.floor(pts[:, 0] / 0.05).astype(int), 0, 39)
+        return occ[np.clip(np.floor(pts[:, 1] / 0.05).astype(int), 0, 39), cols]
+
+    # facing the wall 0.4 m off it: the wagon swings round towards it with room in place and
+    # round a circle of half a lane's spacing, but not round one that takes the robot 0.3 m on
+    assert belief.swing_clear(0.6, 1.0, 0.0, math.pi, occupied, phi=0.0)
+    assert belief.swing_clear(0.6, 1.0, 0.0, math.pi, occupied, phi=0.0, radius=0.0825)
+    assert not belief.swing_clear(0.6, 1.0, 0.0, math.pi, occupied, phi=0.0, radius=0.3)
+    # driving on as it turns pulls the wagon round after the robot: it swings out less
+    in_place = belief.phi_after_turn(0.0, math.pi / 2, phi=0.0)
+    assert in_place < belief.phi_after_turn(0.0, math.pi / 2, phi=0.0, radius=0.3) < math.pi / 2
+
+
 def test_turning_in_place_swings_the_wagon_out_to_the_hitch_pins_stop():
     belief = SweptBelief(OccupancyGrid(np.zeros((40, 40), dtype=bool), 0.05))
     assert belief.phi_after_turn(0.0, 0.0, phi=0.3) == pytest.approx(0.3)

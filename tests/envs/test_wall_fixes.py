@@ -112,7 +112,7 @@ def test_a_trip_home_with_an_uncertain_position_touches_the_two_walls_by_the_doc
     env.close()
 
 
-@pytest.mark.parametrize("name", ["wall_fixes", "self_calibrate", "range_sensors"])
+@pytest.mark.parametrize("name", ["wall_fixes", "self_calibrate", "range_sensors", "u_turns"])
 @pytest.mark.parametrize("value", ["no", 1, None])
 def test_a_switch_that_is_no_bool_is_refused(name, value):
     from cye.envs.cye_env import CyeEnvError
