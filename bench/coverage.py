@@ -26,6 +26,8 @@
    runs again with them off; coverage, re-homings and missed docks side by side.
 5. **Self-calibration at the dock** (`cye.envs.odometry_calibration`): the obstacle-free runs
    again with it off; re-homings per 100 m and coverage side by side.
+6. **Lane changes in one turn** (the env's `u_turns`, off by default): the same runs again
+   with it on; coverage per case, re-homings and runs that gave up, side by side.
 
 Goals (issue 12): >= 90 % of the free floor within 1.5 T* on every run; heading error <= 2 deg
 per 10 m and <= 1 % of the angle turned, position error <= 2 % of the distance (median over
@@ -376,6 +378,7 @@ def coverage_run(
     map_name: str | None,
     self_calibrate: bool = True,
     wall_fixes: bool = True,
+    u_turns: bool = False,
 ) -> CoverageRun:
     env = gym.make(
         "cye/Vacuum-v0",
@@ -383,6 +386,7 @@ def coverage_run(
         max_episode_steps=None,
         self_calibrate=self_calibrate,
         wall_fixes=wall_fixes,
+        u_turns=u_turns,
     ).unwrapped
     obs, info = env.reset(seed=seed, options={"random_obstacles": obstacles})
     t_star = ideal_time(info["free_area"])
@@ -562,6 +566,37 @@ def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> No
     out.append(f"Coverage at 1.5 T* with wall fixes / without: **{ratio:.2f}**.")
 
 
+def u_turn_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None:
+    """The same runs again with lane changes in one turn (the env's `u_turns`): coverage per
+    case, re-homings and the runs that gave up before 1.5 T*, side by side."""
+    off = runs
+    on = [
+        coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, u_turns=True)
+        for r in off
+    ]
+    cases = list(dict.fromkeys((r.room, r.obstacles) for r in off))
+    out.append(
+        "| lane changes | runs | "
+        + " | ".join(f"{room}, {n} obstacles" for room, n in cases)
+        + " | mean at 1.5 T* | re-homings per 100 m | ended before 1.5 T* |"
+    )
+    out.append("|---|---|" + "---|" * (len(cases) + 3))
+    for name, rs in (("two turns in place and a hop (default)", off), ("one turn", on)):
+        per_case = [
+            statistics.fmean(r.at_limit for r in rs if (r.room, r.obstacles) == case)
+            for case in cases
+        ]
+        early = sum(r.end_time < 1.5 * r.t_star for r in rs)
+        out.append(
+            f"| {name} | {len(rs)} | "
+            + " | ".join(f"{100 * m:.1f} %" for m in per_case)
+            + f" | {100 * statistics.fmean(r.at_limit for r in rs):.1f} % | "
+            f"{per_100m(rs):.2f} | {early} |"
+        )
+    ratio = statistics.fmean(r.at_limit for r in on) / statistics.fmean(r.at_limit for r in off)
+    out.append(f"Coverage at 1.5 T* with lane changes in one turn / without: **{ratio:.2f}**.")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke run: one seed, short runs")
@@ -634,6 +669,10 @@ def main() -> None:
             out.append("### Self-calibration of the odometry at the dock")
             out.append("")
             self_calibration_rows(runs, horizon, out)
+        out.append("")
+        out.append("### Lane changes in one turn (`u_turns`)")
+        out.append("")
+        u_turn_rows(runs, horizon, out)
     wall = time.perf_counter() - t0
     out.append(f"Wall time {wall:.0f} s (calibration {rate:,.0f} mj_step/s).")
     print("\n".join(out))
