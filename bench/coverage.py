@@ -568,7 +568,7 @@ def wall_fix_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> No
 
 def u_turn_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None:
     """The same runs again with lane changes in one turn (the env's `u_turns`): coverage per
-    case, re-homings and the runs that gave up before 1.5 T*, side by side."""
+    case, re-homings and the runs that gave up (partial) before 1.5 T*, side by side."""
     off = runs
     on = [
         coverage_run(r.room, r.obstacles, r.seed, horizon, None, None, u_turns=True)
@@ -578,7 +578,7 @@ def u_turn_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None
     out.append(
         "| lane changes | runs | "
         + " | ".join(f"{room}, {n} obstacles" for room, n in cases)
-        + " | mean at 1.5 T* | re-homings per 100 m | ended before 1.5 T* |"
+        + " | mean at 1.5 T* | re-homings per 100 m | gave up before 1.5 T* |"
     )
     out.append("|---|---|" + "---|" * (len(cases) + 3))
     for name, rs in (("two turns in place and a hop (default)", off), ("one turn", on)):
@@ -586,7 +586,7 @@ def u_turn_rows(runs: list[CoverageRun], horizon: float, out: list[str]) -> None
             statistics.fmean(r.at_limit for r in rs if (r.room, r.obstacles) == case)
             for case in cases
         ]
-        early = sum(r.end_time < 1.5 * r.t_star for r in rs)
+        early = sum(r.status == "failed" and r.end_time < 1.5 * r.t_star for r in rs)
         out.append(
             f"| {name} | {len(rs)} | "
             + " | ".join(f"{100 * m:.1f} %" for m in per_case)
