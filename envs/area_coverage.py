@@ -37,10 +37,10 @@ its cell, where that one runs back beside it, the robot goes round in one turn i
 (`_u_turn`): through 180 degrees while its centre moves across, mostly while it faces across,
 so that it moves on only 2 cm (a half-circle would take it 8 cm on, into the wall the lane
 ends by). Faster, but off by default: with obstacles the map lacks it pinned the robot more
-often (docs/RESULTS.md, issue 12's notes). Every turn
-is checked against the map with the wagon's predicted swing (`SweptBelief.swing_clear`) and
-ends with the robot at rest: setting off while still turning drags the wagon sideways and the
-wheels slip (bench/coverage.py measures it). Where the robot stands too close to something to
+often (docs/RESULTS.md, issue 12's notes). Every turn is checked against the map with the
+wagon's predicted swing (`SweptBelief.swing_clear`) and ends with the robot at rest: setting
+off while still turning drags the wagon sideways and the wheels slip (bench/coverage.py
+measures it). Where the robot stands too close to something to
 turn, it first arcs clear of it; where no spot along its heading lets the wagon swing round
 either (pinned between a wall and a bump mark, the wagon jackknifed), it plans a multi-point
 turn: partial turns with short drives ahead or back between them (`_multi_point_turn`), or a
@@ -704,6 +704,7 @@ class AreaCoverageController(Controller):
             return None
         return [("uturn", heading, sign, abs(left))]
 
+    # ------------------------------------------------------------------ steps
     def _run(self, s: Sense, steps: list[tuple[Any, ...]]) -> None:
         """Replace the step queue with `steps` and start the first."""
         self.steps = list(steps)
@@ -751,15 +752,13 @@ class AreaCoverageController(Controller):
             self.steps[:0] = legs
             self._next_step(s)
             return
-        if kind == "turn":
+        if kind in ("turn", "uturn"):
             self.phase = "rest"  # come to rest first: the wagon must not be coasting
-            self._turn_sign = step[3] if len(step) > 3 else 0.0  # a planned pivot's way round
+            if kind == "uturn":
+                self._turn_sign = step[2]  # towards the next lane
+            else:
+                self._turn_sign = step[3] if len(step) > 3 else 0.0  # a planned pivot's way round
             self._turn_rate = self.limits.turn_rate
-            self._until = s.t + SETTLE_TIME
-            return
-        if kind == "uturn":
-            self.phase = "rest"  # as a turn in place, from rest
-            self._turn_sign = step[2]
             self._until = s.t + SETTLE_TIME
             return
         if kind == "line":
@@ -1637,9 +1636,12 @@ class AreaCoverageController(Controller):
                     return 0.0, 0.0
         if self._turn_sign * err < 0:  # going the long way round
             err += self._turn_sign * 2.0 * math.pi
-        # as fast as allowed, braking at TURN_BRAKE to stop on the heading
-        rate = min(self._turn_rate, math.sqrt(2.0 * TURN_BRAKE * abs(err)))
-        return 0.0, math.copysign(max(0.25, rate), err)
+        return 0.0, math.copysign(self._turn_speed(err), err)
+
+    def _turn_speed(self, err: float) -> float:
+        """The turn rate (rad/s) with `err` rad still to turn: as fast as allowed, braking at
+        TURN_BRAKE to stop on the heading."""
+        return max(0.25, min(self._turn_rate, math.sqrt(2.0 * TURN_BRAKE * abs(err))))
 
     def _uturn(self, s: Sense) -> tuple[float, float]:
         """Go round on to the next lane (`_u_turn`): turning as a turn in place does, the
@@ -1651,7 +1653,7 @@ class AreaCoverageController(Controller):
             self.phase = "settle"
             self._until = s.t + SETTLE_TIME
             return 0.0, 0.0
-        rate = max(0.25, min(TURN_RATE, math.sqrt(2.0 * TURN_BRAKE * abs(err))))
+        rate = self._turn_speed(err)
         self._steering = self._turn_sign * rate
         return rate * u_turn_radius(self.step[3])(math.pi - abs(err)), self._steering
 
