@@ -20,7 +20,9 @@
    stood where it believed the dock was, off by more than the dock takes). Writes
    docs/results/coverage_vs_time.png and a map per case
    (docs/results/coverage_map_<room>_<n>obs.png). Where the floor still missed at 1.5 T* lies:
-   by distance from the nearest wall or piece of furniture.
+   by distance from the nearest wall or piece of furniture. The heading error each bump adds
+   to the odometry (slip under contact, which the encoders do not see), by what the robot was
+   doing, beside the std dev the pose uncertainty assumes per bump.
 4. **Wall fixes** (the env's `wall_fixes`, on by default: squaring up against the room's
    walls, the Cye's checkpoints, and the runs beside the walls that begin with one): the same
    runs again with them off; coverage, re-homings and missed docks side by side.
@@ -329,6 +331,10 @@ class CoverageRun:
     wall_fixes: int = 0
     #: m² of reachable floor not swept at 1.5 T*, per (band, beside) of `missed_floor`
     missed: dict[tuple[str, str], float] = field(default_factory=dict)
+    #: (what the robot was doing, heading kick in deg) per bump (`BumpKicks`), and the std dev
+    #: (rad) the pose uncertainty adds per bump
+    kicks: list[tuple[str, float]] = field(default_factory=list)
+    bump_heading: float = 0.0
 
     @property
     def t90(self) -> float | None:
@@ -369,6 +375,64 @@ def missed_floor(env) -> dict[tuple[str, str], float]:
     return out
 
 
+#: What the robot was doing when it bumped (the coverage controller's phase), as reported.
+KICK_GROUPS = {
+    "sweep": "sweeping",
+    "drive": "driving between passes",
+    "turn": "turning in place",
+    "uturn": "turning in place",
+    "rest": "turning in place",
+    "settle": "turning in place",
+    "reverse": "reversing",
+    "touch": "crawling into a wall (a fix)",
+}
+
+
+class BumpKicks:
+    """The heading error each bump adds to the odometry (slip under contact, which the
+    encoders do not see): the odometry's heading error `AFTER` s after a step with a bump,
+    less the error just before it, by what the robot was doing. Dropped where a wall fix or a
+    trip to the dock (re-zeroed or missed) came in between. The model adds `bump_heading` of
+    std dev per bump (`PoseUncertainty.bump`)."""
+
+    AFTER = 1.0
+
+    def __init__(self, env) -> None:
+        self.env = env
+        self.kicks: list[tuple[str, float]] = []
+        #: bumps still to be measured: (until, error before, group, `_fixes` then)
+        self._open: list[tuple[float, float, str, int]] = []
+
+    def _error(self) -> float:
+        return math.degrees(wrap(self.env.odometry_pose.theta - self.env.true_pose.theta))
+
+    def _fixes(self, info) -> int:
+        """Wall fixes and trips to the dock so far."""
+        return info["wall_fixes"] + info["rehomes"] + info["missed_docks"]
+
+    def step(self, action):
+        """`env.step(action)`, recording the kicks of the bumps in it."""
+        env = self.env
+        ctrl = env._controller
+        group = KICK_GROUPS.get(getattr(ctrl, "phase", ""), "other")
+        before, bumps = self._error(), env.bumps
+        result = env.step(action)
+        info = result[-1]
+        fixes = self._fixes(info)
+        if env.bumps != bumps:
+            self._open.append((env.time + self.AFTER, before, group, fixes))
+        still = []
+        for until, e0, g, f in self._open:
+            if f != fixes:
+                continue  # re-zeroed in between: not the bump's
+            if env.time >= until - 1e-9:
+                self.kicks.append((g, self._error() - e0))
+            else:
+                still.append((until, e0, g, f))
+        self._open = still
+        return result
+
+
 def coverage_run(
     room: str,
     obstacles: int,
@@ -397,8 +461,9 @@ def coverage_run(
     obs, _, _, _, info = env.step(AreaCoverage(x0=0.0, y0=0.0, x1=w, y1=h))
     times, curve = [0.0], [0.0]
     at_limit = at_reach = None
+    kicks = BumpKicks(env)
     while obs["status"] == 1 and env.time < horizon * t_star:
-        obs, _, _, _, info = env.step(Continue())
+        obs, _, _, _, info = kicks.step(Continue())
         if env.time - times[-1] >= 5.0 - 1e-9:
             times.append(env.time)
             curve.append(info["coverage"])
@@ -437,6 +502,8 @@ def coverage_run(
         time.perf_counter() - start,
         info["wall_fixes"],
         missed,
+        kicks.kicks,
+        env.pose_uncertainty.bump_heading,
     )
     env.close()
     return result
@@ -520,6 +587,29 @@ def missed_rows(runs: list[CoverageRun], out: list[str]) -> None:
             means = [statistics.fmean(r.missed[(b, beside)] for r in rs) for b in bands]
             cells = " | ".join(f"{m:.2f}" for m in means)
             out.append(f"| {room} | {beside} | {cells} | {sum(means):.2f} |")
+
+
+def kick_rows(runs: list[CoverageRun], out: list[str]) -> None:
+    """The heading kicks at bumps over all the runs (`BumpKicks`), by what the robot was doing,
+    beside the std dev the pose uncertainty adds per bump."""
+    groups = [*dict.fromkeys(KICK_GROUPS.values()), "other", "all"]
+    out.append(
+        "| bumped while | contacts | RMS kick (deg) | median abs | 90th percentile | largest | "
+        "model's std dev per bump (deg) |"
+    )
+    out.append("|---|---|---|---|---|---|---|")
+    every = np.array([k for r in runs for _, k in r.kicks])
+    for group in groups:
+        mine = [k for r in runs for g, k in r.kicks if g == group]
+        k = every if group == "all" else np.array(mine)
+        if not len(k):
+            continue
+        a = np.abs(k)
+        out.append(
+            f"| {group} | {len(k)} | {math.sqrt(float(np.mean(k**2))):.2f} | "
+            f"{np.median(a):.2f} | {np.percentile(a, 90):.2f} | {a.max():.2f} | "
+            f"{math.degrees(runs[0].bump_heading):.2f} |"
+        )
 
 
 def per_100m(runs: list[CoverageRun]) -> float:
@@ -660,6 +750,10 @@ def main() -> None:
         out.append("#### Where the missed floor lies (reachable, not swept at 1.5 T*)")
         out.append("")
         missed_rows(runs, out)
+        out.append("")
+        out.append("#### Heading kicks at bumps (slip under contact, unseen by the encoders)")
+        out.append("")
+        kick_rows(runs, out)
         out.append("")
         out.append("### Wall fixes (the Cye's checkpoints)")
         out.append("")
