@@ -22,7 +22,8 @@
    (docs/results/coverage_map_<room>_<n>obs.png). Where the floor still missed at 1.5 T* lies:
    by distance from the nearest wall or piece of furniture. The heading error each bump adds
    to the odometry (slip under contact, which the encoders do not see), by what the robot was
-   doing, beside the std dev the pose uncertainty assumes per bump.
+   doing, beside the std dev the pose uncertainty assumes per bump; and how far from anything
+   real the bump marks it puts on its map land.
 4. **Wall fixes** (the env's `wall_fixes`, on by default: squaring up against the room's
    walls, the Cye's checkpoints, and the runs beside the walls that begin with one): the same
    runs again with them off; coverage, re-homings and missed docks side by side.
@@ -335,6 +336,8 @@ class CoverageRun:
     #: (rad) the pose uncertainty adds per bump
     kicks: list[tuple[str, float]] = field(default_factory=list)
     bump_heading: float = 0.0
+    #: (what the robot was doing, m to the truth as placed, from the true pose) per bump mark
+    marks: list[tuple[str, float, float]] = field(default_factory=list)
 
     @property
     def t90(self) -> float | None:
@@ -433,6 +436,47 @@ class BumpKicks:
         return result
 
 
+class BumpMarks:
+    """Where the bump marks a run puts on its map land against the truth: for each new mark
+    (`Navigator.add_bump`: a disc `bump_radius` m beyond the chassis' front, the contact
+    taken for straight ahead), the distance from its centre to the nearest true surface (a
+    mark centred on what was hit reads 0), as placed (from the odometry pose) and as it would
+    lie placed from the true pose (the straight-ahead assumption alone), by what the robot was
+    doing."""
+
+    def __init__(self, env) -> None:
+        self.env = env
+        self.nav = env._controller.nav
+        self._add = self.nav.add_bump
+        self.nav.add_bump = self._logged  # the bench's probe; the run is the same
+        #: (group, mark x, y, the same re-placed from the true pose x, y)
+        self.placed: list[tuple[str, float, float, float, float]] = []
+
+    def _logged(self, x: float, y: float, robot: tuple[float, float] | None = None) -> bool:
+        new = self._add(x, y, robot)
+        if new:
+            o, t = self.env.odometry_pose, self.env.true_pose
+            dx, dy, d = x - o.x, y - o.y, t.theta - o.theta
+            tx = t.x + math.cos(d) * dx - math.sin(d) * dy
+            ty = t.y + math.sin(d) * dx + math.cos(d) * dy
+            group = KICK_GROUPS.get(self.env._controller.phase, "other")
+            self.placed.append((group, x, y, tx, ty))
+        return new
+
+    def distances(self) -> list[tuple[str, float, float]]:
+        """(group, distance as placed, distance placed from the true pose) per mark (m)."""
+        cov = self.env.coverage
+        truth = OccupancyGrid(~cov.free, cov.resolution, cov.origin)
+        clear = truth.clearance()
+
+        def at(x: float, y: float) -> float:
+            r, c = truth.world_to_cell(x, y)
+            ny, nx = clear.shape
+            return float(clear[min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)])
+
+        return [(g, at(x, y), at(tx, ty)) for g, x, y, tx, ty in self.placed]
+
+
 def coverage_run(
     room: str,
     obstacles: int,
@@ -461,7 +505,7 @@ def coverage_run(
     obs, _, _, _, info = env.step(AreaCoverage(x0=0.0, y0=0.0, x1=w, y1=h))
     times, curve = [0.0], [0.0]
     at_limit = at_reach = None
-    kicks = BumpKicks(env)
+    kicks, marks = BumpKicks(env), BumpMarks(env)
     while obs["status"] == 1 and env.time < horizon * t_star:
         obs, _, _, _, info = kicks.step(Continue())
         if env.time - times[-1] >= 5.0 - 1e-9:
@@ -504,6 +548,7 @@ def coverage_run(
         missed,
         kicks.kicks,
         env.pose_uncertainty.bump_heading,
+        marks.distances(),
     )
     env.close()
     return result
@@ -609,6 +654,27 @@ def kick_rows(runs: list[CoverageRun], out: list[str]) -> None:
             f"| {group} | {len(k)} | {math.sqrt(float(np.mean(k**2))):.2f} | "
             f"{np.median(a):.2f} | {np.percentile(a, 90):.2f} | {a.max():.2f} | "
             f"{math.degrees(runs[0].bump_heading):.2f} |"
+        )
+
+
+def mark_rows(runs: list[CoverageRun], out: list[str]) -> None:
+    """Where the bump marks landed (`BumpMarks`), over all the runs, by what the robot was
+    doing when it put them down."""
+    out.append(
+        "| marked while | marks | median m off anything real | 90th percentile | "
+        "more than 0.15 m off | placed from the true pose: median | more than 0.15 m off |"
+    )
+    out.append("|---|---|---|---|---|---|---|")
+    for group in [*dict.fromkeys(KICK_GROUPS.values()), "other", "all"]:
+        rows = [m for r in runs for m in r.marks if group in ("all", m[0])]
+        if not rows:
+            continue
+        placed = np.array([m[1] for m in rows])
+        true = np.array([m[2] for m in rows])
+        out.append(
+            f"| {group} | {len(rows)} | {np.median(placed):.2f} | "
+            f"{np.percentile(placed, 90):.2f} | {100 * np.mean(placed > 0.15):.0f} % | "
+            f"{np.median(true):.2f} | {100 * np.mean(true > 0.15):.0f} % |"
         )
 
 
@@ -754,6 +820,10 @@ def main() -> None:
         out.append("#### Heading kicks at bumps (slip under contact, unseen by the encoders)")
         out.append("")
         kick_rows(runs, out)
+        out.append("")
+        out.append("#### Where bump marks land (the contact taken for straight ahead)")
+        out.append("")
+        mark_rows(runs, out)
         out.append("")
         out.append("### Wall fixes (the Cye's checkpoints)")
         out.append("")
