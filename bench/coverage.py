@@ -379,7 +379,7 @@ def missed_floor(env) -> dict[tuple[str, str], float]:
 
 
 #: What the robot was doing when it bumped (the coverage controller's phase), as reported.
-KICK_GROUPS = {
+DOING = {
     "sweep": "sweeping",
     "drive": "driving between passes",
     "turn": "turning in place",
@@ -389,6 +389,13 @@ KICK_GROUPS = {
     "reverse": "reversing",
     "touch": "crawling into a wall (a fix)",
 }
+#: The rows of the bump tables: each of `DOING`, any other phase, and all of them.
+DOING_ROWS = (*dict.fromkeys(DOING.values()), "other", "all")
+
+
+def doing(env) -> str:
+    """What the robot is doing now (`DOING`), from the coverage controller's phase."""
+    return DOING.get(getattr(env._controller, "phase", ""), "other")
 
 
 class BumpKicks:
@@ -416,8 +423,7 @@ class BumpKicks:
     def step(self, action):
         """`env.step(action)`, recording the kicks of the bumps in it."""
         env = self.env
-        ctrl = env._controller
-        group = KICK_GROUPS.get(getattr(ctrl, "phase", ""), "other")
+        group = doing(env)
         before, bumps = self._error(), env.bumps
         result = env.step(action)
         info = result[-1]
@@ -459,8 +465,7 @@ class BumpMarks:
             dx, dy, d = x - o.x, y - o.y, t.theta - o.theta
             tx = t.x + math.cos(d) * dx - math.sin(d) * dy
             ty = t.y + math.sin(d) * dx + math.cos(d) * dy
-            group = KICK_GROUPS.get(self.env._controller.phase, "other")
-            self.placed.append((group, x, y, tx, ty))
+            self.placed.append((doing(self.env), x, y, tx, ty))
         return new
 
     def distances(self) -> list[tuple[str, float, float]]:
@@ -637,16 +642,13 @@ def missed_rows(runs: list[CoverageRun], out: list[str]) -> None:
 def kick_rows(runs: list[CoverageRun], out: list[str]) -> None:
     """The heading kicks at bumps over all the runs (`BumpKicks`), by what the robot was doing,
     beside the std dev the pose uncertainty adds per bump."""
-    groups = [*dict.fromkeys(KICK_GROUPS.values()), "other", "all"]
     out.append(
         "| bumped while | contacts | RMS kick (deg) | median abs | 90th percentile | largest | "
         "model's std dev per bump (deg) |"
     )
     out.append("|---|---|---|---|---|---|---|")
-    every = np.array([k for r in runs for _, k in r.kicks])
-    for group in groups:
-        mine = [k for r in runs for g, k in r.kicks if g == group]
-        k = every if group == "all" else np.array(mine)
+    for group in DOING_ROWS:
+        k = np.array([k for r in runs for g, k in r.kicks if group in ("all", g)])
         if not len(k):
             continue
         a = np.abs(k)
@@ -665,7 +667,7 @@ def mark_rows(runs: list[CoverageRun], out: list[str]) -> None:
         "more than 0.15 m off | placed from the true pose: median | more than 0.15 m off |"
     )
     out.append("|---|---|---|---|---|---|---|")
-    for group in [*dict.fromkeys(KICK_GROUPS.values()), "other", "all"]:
+    for group in DOING_ROWS:
         rows = [m for r in runs for m in r.marks if group in ("all", m[0])]
         if not rows:
             continue
