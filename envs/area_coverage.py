@@ -40,13 +40,13 @@ ends by). Faster, but off by default: with obstacles the map lacks it pinned the
 often (docs/RESULTS.md, issue 12's notes). Every turn is checked against the map with the
 wagon's predicted swing (`SweptBelief.swing_clear`) and ends with the robot at rest: setting
 off while still turning drags the wagon sideways and the wheels slip (bench/coverage.py
-measures it). Where the robot stands too close to something to
-turn, it first arcs clear of it; where no spot along its heading lets the wagon swing round
-either (pinned between a wall and a bump mark, the wagon jackknifed), it plans a multi-point
-turn: partial turns with short drives ahead or back between them (`_multi_point_turn`), or a
-partial turn and then on (or back) to the heading where both keep the wagon off the map by the
-multi-point turn's margin (a "lone pivot": planned on the trailer model to the centimetre, it
-is not tried again where one bumped).
+measures it). Where the robot stands too close to something to turn, it first arcs clear of
+it; where no spot along its heading lets the wagon swing round either (pinned between a wall
+and a bump mark, the wagon jackknifed), it plans a multi-point turn: partial turns with short
+drives ahead or back between them (`_multi_point_turn`), or a partial turn and then on (or
+back) to the heading where both keep the wagon off the map by the multi-point turn's margin (a
+"lone pivot": planned on the trailer model to the centimetre, it is not tried again where one
+bumped).
 
 A bump always makes the robot back off a little first. Driving ahead into something new, it puts
 it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a

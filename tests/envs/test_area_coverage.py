@@ -97,7 +97,9 @@ def test_with_u_turns_the_robot_goes_on_to_the_next_lane_beside_it_in_one_turn(
         assert (np.array([x, y]) - a) @ u < 0.03  # not past its beginning
 
 
-def test_a_half_circle_is_planned_only_where_the_next_lane_runs_back_beside_this_one(empty_room):
+def test_a_one_turn_lane_change_is_planned_only_where_the_next_lane_runs_back_beside_it(
+    empty_room,
+):
     ctrl, sense = _controller(empty_room)  # at (2, 2) facing east
     ctrl.belief.phi = 0.0
     back = np.array([[2.0, 2.165], [0.5, 2.165]])
