@@ -336,8 +336,9 @@ class CoverageRun:
     #: (rad) the pose uncertainty adds per bump
     kicks: list[tuple[str, float]] = field(default_factory=list)
     bump_heading: float = 0.0
-    #: (what the robot was doing, m to the truth as placed, from the true pose) per bump mark
-    marks: list[tuple[str, float, float]] = field(default_factory=list)
+    #: (what the robot was doing, m to the truth as placed, from the true pose, the wagon's
+    #: swing in rad) per bump mark
+    marks: list[tuple[str, float, float, float]] = field(default_factory=list)
 
     @property
     def t90(self) -> float | None:
@@ -448,15 +449,16 @@ class BumpMarks:
     taken for straight ahead), the distance from its centre to the nearest true surface (a
     mark centred on what was hit reads 0), as placed (from the odometry pose) and as it would
     lie placed from the true pose (the straight-ahead assumption alone), by what the robot was
-    doing."""
+    doing and by how far its wagon was swung out (`SWING_ROWS`: the hitch angle on the
+    controller's trailer model, which tracks the true one closely)."""
 
     def __init__(self, env) -> None:
         self.env = env
         self.nav = env._controller.nav
         self._add = self.nav.add_bump
         self.nav.add_bump = self._logged  # the bench's probe; the run is the same
-        #: (group, mark x, y, the same re-placed from the true pose x, y)
-        self.placed: list[tuple[str, float, float, float, float]] = []
+        #: (group, mark x, y, the same re-placed from the true pose x, y, wagon swing in rad)
+        self.placed: list[tuple[str, float, float, float, float, float]] = []
 
     def _logged(self, x: float, y: float, robot: tuple[float, float] | None = None) -> bool:
         new = self._add(x, y, robot)
@@ -465,11 +467,15 @@ class BumpMarks:
             dx, dy, d = x - o.x, y - o.y, t.theta - o.theta
             tx = t.x + math.cos(d) * dx - math.sin(d) * dy
             ty = t.y + math.sin(d) * dx + math.cos(d) * dy
-            self.placed.append((doing(self.env), x, y, tx, ty))
+            phi = getattr(self.env._controller, "belief", None)
+            phi = None if phi is None else phi.phi
+            swing = 0.0 if phi is None else abs(wrap(o.theta - phi))
+            self.placed.append((doing(self.env), x, y, tx, ty, swing))
         return new
 
-    def distances(self) -> list[tuple[str, float, float]]:
-        """(group, distance as placed, distance placed from the true pose) per mark (m)."""
+    def distances(self) -> list[tuple[str, float, float, float]]:
+        """(group, distance as placed, distance placed from the true pose (m), wagon swing
+        (rad)) per mark."""
         cov = self.env.coverage
         truth = OccupancyGrid(~cov.free, cov.resolution, cov.origin)
         clear = truth.clearance()
@@ -479,7 +485,7 @@ class BumpMarks:
             ny, nx = clear.shape
             return float(clear[min(max(r, 0), ny - 1), min(max(c, 0), nx - 1)])
 
-        return [(g, at(x, y), at(tx, ty)) for g, x, y, tx, ty in self.placed]
+        return [(g, at(x, y), at(tx, ty), swing) for g, x, y, tx, ty, swing in self.placed]
 
 
 def coverage_run(
@@ -659,25 +665,46 @@ def kick_rows(runs: list[CoverageRun], out: list[str]) -> None:
         )
 
 
+#: The rows of the mark table by the wagon's swing (rad: the hitch angle) when the mark was put
+#: down: (label, from, to). Past about 1.5 rad the wagon is jackknifed, and driving on drags
+#: it sideways, which the bumper feels as a bump ahead.
+SWING_ROWS = (
+    ("under 0.5 rad", 0.0, 0.5),
+    ("0.5 to 1.5 rad", 0.5, 1.5),
+    ("over 1.5 rad (jackknifed)", 1.5, math.inf),
+)
+
+
 def mark_rows(runs: list[CoverageRun], out: list[str]) -> None:
-    """Where the bump marks landed (`BumpMarks`), over all the runs, by what the robot was
-    doing when it put them down."""
-    out.append(
-        "| marked while | marks | median m off anything real | 90th percentile | "
-        "more than 0.15 m off | placed from the true pose: median | more than 0.15 m off |"
+    """Where the bump marks landed (`BumpMarks`), over all the runs: by what the robot was
+    doing when it put them down, and by how far its wagon was swung out."""
+    head = (
+        " | marks | median m off anything real | 90th percentile | more than 0.15 m off | "
+        "placed from the true pose: median | more than 0.15 m off |"
     )
+    marks = [m for r in runs for m in r.marks]
+    out.append("| marked while" + head)
     out.append("|---|---|---|---|---|---|---|")
     for group in DOING_ROWS:
-        rows = [m for r in runs for m in r.marks if group in ("all", m[0])]
-        if not rows:
-            continue
-        placed = np.array([m[1] for m in rows])
-        true = np.array([m[2] for m in rows])
-        out.append(
-            f"| {group} | {len(rows)} | {np.median(placed):.2f} | "
-            f"{np.percentile(placed, 90):.2f} | {100 * np.mean(placed > 0.15):.0f} % | "
-            f"{np.median(true):.2f} | {100 * np.mean(true > 0.15):.0f} % |"
-        )
+        _mark_row(group, [m for m in marks if group in ("all", m[0])], out)
+    out.append("")
+    out.append("| wagon swung out" + head)
+    out.append("|---|---|---|---|---|---|---|")
+    for label, lo, hi in SWING_ROWS:
+        _mark_row(label, [m for m in marks if lo <= m[3] < hi], out)
+
+
+def _mark_row(label: str, rows: list[tuple[str, float, float, float]], out: list[str]) -> None:
+    """One row of `mark_rows` (none for no marks)."""
+    if not rows:
+        return
+    placed = np.array([m[1] for m in rows])
+    true = np.array([m[2] for m in rows])
+    out.append(
+        f"| {label} | {len(rows)} | {np.median(placed):.2f} | "
+        f"{np.percentile(placed, 90):.2f} | {100 * np.mean(placed > 0.15):.0f} % | "
+        f"{np.median(true):.2f} | {100 * np.mean(true > 0.15):.0f} % |"
+    )
 
 
 def per_100m(runs: list[CoverageRun]) -> float:
