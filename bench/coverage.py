@@ -450,7 +450,7 @@ class BumpMarks:
     mark centred on what was hit reads 0), as placed (from the odometry pose) and as it would
     lie placed from the true pose (the straight-ahead assumption alone), by what the robot was
     doing and by how far its wagon was swung out (`SWING_ROWS`: the hitch angle on the
-    controller's trailer model, which tracks the true one closely)."""
+    controller's trailer model)."""
 
     def __init__(self, env) -> None:
         self.env = env
@@ -467,8 +467,8 @@ class BumpMarks:
             dx, dy, d = x - o.x, y - o.y, t.theta - o.theta
             tx = t.x + math.cos(d) * dx - math.sin(d) * dy
             ty = t.y + math.sin(d) * dx + math.cos(d) * dy
-            phi = getattr(self.env._controller, "belief", None)
-            phi = None if phi is None else phi.phi
+            belief = getattr(self.env._controller, "belief", None)  # its trailer model
+            phi = None if belief is None else belief.phi
             swing = 0.0 if phi is None else abs(wrap(o.theta - phi))
             self.placed.append((doing(self.env), x, y, tx, ty, swing))
         return new
