@@ -455,6 +455,7 @@ class BumpMarks:
     def __init__(self, env) -> None:
         self.env = env
         self.nav = env._controller.nav
+        self.belief = env._controller.belief  # its trailer model: the wagon's swing
         self._add = self.nav.add_bump
         self.nav.add_bump = self._logged  # the bench's probe; the run is the same
         #: (group, mark x, y, the same re-placed from the true pose x, y, wagon swing in rad)
@@ -467,8 +468,7 @@ class BumpMarks:
             dx, dy, d = x - o.x, y - o.y, t.theta - o.theta
             tx = t.x + math.cos(d) * dx - math.sin(d) * dy
             ty = t.y + math.sin(d) * dx + math.cos(d) * dy
-            belief = getattr(self.env._controller, "belief", None)  # its trailer model
-            phi = None if belief is None else belief.phi
+            phi = self.belief.phi  # None until the wagon was first seen
             swing = 0.0 if phi is None else abs(wrap(o.theta - phi))
             self.placed.append((doing(self.env), x, y, tx, ty, swing))
         return new
