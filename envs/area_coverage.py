@@ -13,8 +13,10 @@ afresh for what is still to do (`cye.envs.coverage_cells`):
    against its own face, which puts right the heading and the coordinate across it;
    the one along it must be within `WALL_RUN_SIGMA` (else the robot re-homes first). A run
    whose fix fails is left out, and one that touches its room wall says the pose is off: the
-   robot re-homes. Runs end `WALL_END_CLEARANCE` short of what stands ahead, drifting off the
-   wall over their last stretch, so that the wagon has room to swing round (`_wall_run_path`);
+   robot re-homes. Runs end `WALL_END_CLEARANCE` short of what stands ahead on the known map
+   (`MARK_END_CLEARANCE` short of a bump mark, which lies where a contact was guessed to be),
+   drifting off the wall over their last stretch, so that the wagon has room to swing round
+   (`_wall_run_path`);
 3. **edges**: runs along the walls and furniture, for the bands lanes cannot reach
    (the nozzle trails the robot, and the wagon swings out when it turns), and straight runs
    beside the hull of each island of things too close together to pass between (a chair and
@@ -123,6 +125,7 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from shapely.geometry.base import BaseGeometry
 
 from cye.envs.controllers import (
     Controller,
@@ -257,9 +260,10 @@ WALL_OFFSET = ROBOT_HALF_WIDTH + 0.02
 #: and this far from a side of furniture, whose end the chassis' corner passes on its way in
 #: (the follower still settling onto the run): 4.5 cm, the nozzle 10 cm off it
 FURNITURE_OFFSET = ROBOT_HALF_WIDTH + 0.045
-#: and end this far (m, the centre) short of what stands ahead: room for the wagon to swing
-#: round when it turns away
-WALL_END_CLEARANCE = 0.75
+#: and end this far (m, the centre) short of what stands ahead on the known map: room for the
+#: wagon to swing round when it turns away; MARK_END_CLEARANCE short of a bump mark, which
+#: lies where a contact was guessed to be
+WALL_END_CLEARANCE, MARK_END_CLEARANCE = 0.45, 0.75
 #: A wall run starts with the position's uncertainty at most this (m; else the robot re-homes)
 WALL_RUN_SIGMA = 0.1
 #: A wall run's fix is made FIX_STANDOFF m in from the run (facing the wall) at the first spot
@@ -398,6 +402,7 @@ class AreaCoverageController(Controller):
         self._turn_sign = 0.0
         self._edges_checked = False
         self._clear_cache: tuple[int, np.ndarray] | None = None
+        self._known_free_cache: BaseGeometry | None = None
         self._homing = False
         self._home_hold = -math.inf  # no trip to the dock before this time (s)
         self._fix_hold = -math.inf  # no fix trip (`_fix_trip`) before this time (s)
@@ -488,6 +493,8 @@ class AreaCoverageController(Controller):
                     end_clearance=WALL_END_CLEARANCE,
                     extend=self.nozzle_offset,
                     free=free,
+                    known_free=self._known_free,
+                    marked_end_clearance=MARK_END_CLEARANCE,
                 )
             return runs
         if kind in ("edges", "sides"):
@@ -515,6 +522,14 @@ class AreaCoverageController(Controller):
         if kind == "lanes":  # short lanes are mostly turning: the cross round does them across
             cells = [c for c in cells if c.length / len(c.stretches) >= MIN_MEAN_LANE]
         return cells
+
+    @property
+    def _known_free(self) -> BaseGeometry:
+        """The free floor of the known map, without the bump marks (shapely; it never changes
+        during a run, so it is made once)."""
+        if self._known_free_cache is None:
+            self._known_free_cache = free_space_of(self.nav.known)
+        return self._known_free_cache
 
     @property
     def _need(self) -> np.ndarray:

@@ -58,6 +58,8 @@ MERGE_GAP = 0.4
 MIN_RUN = 0.25
 #: Sampling step (m) along passes when testing what still needs cleaning.
 SAMPLE = 0.05
+#: How far (m) past a clipped run's end it looks for what stopped it.
+PAST_END = 0.03
 
 
 @dataclass(frozen=True)
@@ -385,27 +387,46 @@ def island_hulls(free: BaseGeometry, gap: float) -> list[BaseGeometry]:
 
 
 def _clipped(
-    line: LineString, allowed: BaseGeometry, gap: float, region: BaseGeometry | None
+    line: LineString,
+    allowed: BaseGeometry,
+    gap: float,
+    region: BaseGeometry | None,
+    marked: tuple[BaseGeometry, float] | None = None,
 ) -> Iterator[LineString]:
     """The pieces of a straight run's `line` where the robot's centre may be (`allowed`), each
-    cut back by `gap` where something stopped it (`_short_of_ends`), within `region`."""
+    cut back by `gap` where something stopped it (`_short_of_ends`; `marked`: where only a
+    bump mark did), within `region`."""
     for piece in _parts(line.intersection(allowed)):
-        piece = _short_of_ends(piece, line, gap)
+        piece = _short_of_ends(piece, line, gap, marked)
         if piece is not None:
             yield from ([piece] if region is None else _parts(piece.intersection(region)))
 
 
-def _short_of_ends(piece: LineString, line: LineString, gap: float) -> LineString | None:
+def _short_of_ends(
+    piece: LineString,
+    line: LineString,
+    gap: float,
+    marked: tuple[BaseGeometry, float] | None = None,
+) -> LineString | None:
     """`piece` of `line` cut back by `gap` at each end where something stopped it (not at the
     line's own ends): the robot's centre then keeps `end_clearance` from what stands ahead, room
-    to leave the run at a slant."""
+    to leave the run at a slant. With `marked` (where the centre may be on the map without
+    the robot's bump marks, and a gap), an end that only a bump mark stopped, the line going on
+    there on that map, is cut back by that gap instead."""
     a = line.project(shapely.Point(piece.coords[0]))
     b = line.project(shapely.Point(piece.coords[-1]))
     lo, hi = min(a, b), max(a, b)
+
+    def cut(beyond: float) -> float:
+        beyond = min(max(beyond, 0.0), line.length)
+        if marked is not None and marked[0].contains(line.interpolate(beyond)):
+            return marked[1]
+        return gap
+
     if lo > 1e-6:
-        lo += gap
+        lo += cut(lo - PAST_END)
     if hi < line.length - 1e-6:
-        hi -= gap
+        hi -= cut(hi + PAST_END)
     if hi - lo < MIN_RUN:
         return None
     return shapely.ops.substring(line, lo, hi)
@@ -447,6 +468,8 @@ def wall_runs(
     end_clearance: float = 0.45,
     min_run: float = 0.5,
     free: BaseGeometry | None = None,
+    known_free: BaseGeometry | None = None,
+    marked_end_clearance: float | None = None,
 ) -> list[WallRun]:
     """Straight runs `offset` m off each of `faces` (the room's walls, `room_faces`, and the
     sides of its box furniture, `furniture_faces`; off the face's edge on the map), where the
@@ -460,13 +483,25 @@ def wall_runs(
     The run keeps only a couple of centimetres between chassis and face, which the pose after
     a wall fix allows (the across-face coordinate and the heading to about a centimetre and a
     tenth of a degree, bench/coverage.py) and no other pose does: the controller fixes its pose
-    against the face first. An offset that is not positive raises ValueError."""
+    against the face first. With `known_free` (the free floor of the known map, without the
+    robot's bump marks) and `marked_end_clearance`, a run that only a bump mark stops keeps
+    that much from it instead: a mark lies where a contact was guessed to be, and the wagon
+    swinging round at the run's end needs room the map cannot vouch for there. An offset that
+    is not positive raises ValueError, and so does one of the two without the other."""
     if not (math.isfinite(offset) and offset > 0):
         raise ValueError(f"offset must be a finite number > 0, got {offset}")
+    if (known_free is None) != (marked_end_clearance is None):
+        raise ValueError("known_free and marked_end_clearance go together: give both or neither")
     free = free_space_of(grid) if free is None else free
     allowed = free.buffer(-(offset - 0.005), quad_segs=8)
     if allowed.is_empty:
         return []
+    marked = None
+    if known_free is not None and marked_end_clearance is not None:
+        marked = (
+            known_free.buffer(-(offset - 0.005), quad_segs=8),
+            max(marked_end_clearance - offset, 0.0),
+        )
     out: list[WallRun] = []
     for face in faces:
         n = face.inward
@@ -479,7 +514,7 @@ def wall_runs(
         base = np.zeros(2)
         base[face.axis] = grid.origin[face.axis] + k * grid.resolution + offset * n[face.axis]
         line = LineString([base + (face.lo - reach) * along, base + (face.hi + reach) * along])
-        for part in _clipped(line, allowed, max(end_clearance - offset, 0.0), region):
+        for part in _clipped(line, allowed, max(end_clearance - offset, 0.0), region, marked):
             if part.length < MIN_RUN:
                 continue
             s = np.linspace(0.0, part.length, max(2, int(math.ceil(part.length / SAMPLE)) + 1))

@@ -133,6 +133,36 @@ def test_wall_runs_keep_close_beside_each_room_wall_and_stop_short_of_what_stand
     assert wall_runs(grid, need, walls, offset) == []
 
 
+def test_a_wall_run_stops_further_short_of_a_bump_mark_than_of_the_known_map():
+    # a mark lies where a contact was guessed to be: the wagon's swing round at the run's end
+    # gets the room the map cannot vouch for
+    (south, *_), offset = room_faces((0.05, 0.05, 9.95, 4.95)), 0.225
+    box, mark = (8.5, 0.05, 9.0, 0.6), (3.9, 0.05, 4.2, 0.5)  # both against the south wall
+    known, marked = room(w=10.0, boxes=[box]), room(w=10.0, boxes=[box, mark])
+    known_free = free_space_of(known)
+    runs = wall_runs(
+        marked,
+        ~marked.occupied,
+        [south],
+        offset,
+        end_clearance=0.45,
+        known_free=known_free,
+        marked_end_clearance=0.75,
+    )
+    (west_lo, west_hi), (east_lo, east_hi) = sorted(
+        (r.path[:, 0].min(), r.path[:, 0].max()) for r in runs
+    )
+    assert west_lo == pytest.approx(0.05 + 0.45, abs=0.01)  # the west wall: on the map
+    assert west_hi == pytest.approx(3.9 - 0.75, abs=0.01)  # the mark
+    assert east_lo == pytest.approx(4.2 + 0.75, abs=0.01)
+    assert east_hi == pytest.approx(8.5 - 0.45, abs=0.01)  # the box on the known map
+    # without the known map every end keeps the same clearance
+    plain = wall_runs(marked, ~marked.occupied, [south], offset, end_clearance=0.45)
+    assert sorted(r.path[:, 0].max() for r in plain)[0] == pytest.approx(3.9 - 0.45, abs=0.01)
+    with pytest.raises(ValueError, match="give both or neither"):
+        wall_runs(marked, ~marked.occupied, [south], offset, known_free=known_free)
+
+
 @pytest.mark.parametrize("offset", [0.0, -0.1, np.inf, np.nan])
 def test_wall_runs_refuse_an_offset_that_is_not_positive(offset):
     grid = room()
