@@ -109,7 +109,8 @@ further over than it believes turns its wagon into the wall at the lane's end an
 the corner. Faces are the room's walls and the sides of its box furniture. The crawl drives most
 of the way (`APPROACH_SPEED`); one that meets no wall where the map has one says the pose is
 off: the robot re-homes. A robot pinned where it cannot turn at all (backing out did not help)
-goes to the dock, whose way there turns anyway, slowly.
+goes to the dock, whose way there turns anyway, slowly; with the dock out of reach for the
+moment, it turns anyway there itself, slowly, once per spot (a bump stops it).
 
 It ends SUCCEEDED when it believes `success_fraction` of the rectangle's reachable free floor
 swept, otherwise FAILED with ``outcome = "partial"`` and the fraction believed swept
@@ -250,7 +251,8 @@ TURN_TOLERANCE = 0.03
 #: At rest: |omega| (rad/s) and |v| (m/s) below these, for at least SETTLE_TIME s.
 REST_OMEGA, REST_V, SETTLE_TIME = 0.03, 0.02, 0.15
 #: Where no turn is possible, the robot backs out `BACK_OUT` m along its track, at most this many
-#: times in a row; homing, it turns anyway at `FORCED_TURN_RATE` (a bump stops it).
+#: times in a row; homing, or with the dock out of reach, it turns anyway at `FORCED_TURN_RATE`
+#: (a bump stops it).
 MAX_BACK_OUTS = 2
 BACK_OUT = 0.4
 FORCED_TURN_RATE = 0.6
@@ -382,7 +384,8 @@ class AreaCoverageController(Controller):
         self.wall_fixes = 0
         self._touch_from: tuple[float, float] = (0.0, 0.0)
         self._touch_since: float | None = None
-        self._unpinned_at: list[tuple[float, float]] = []
+        self._unpinned_at: list[tuple[float, float, float]] = []  # (x, y, t) marks forgotten
+        self._forced_turn_at: list[tuple[float, float]] = []  # where it turned anyway
         self._pivot_bumped_at: list[tuple[float, float]] = []  # where a lone pivot bumped
         self._turn_bump_at: tuple[float, float] | None = None  # where it last bumped turning
         self.round = -1
@@ -897,11 +900,15 @@ class AreaCoverageController(Controller):
     def _forget_pinning_marks(self, s: Sense) -> bool:
         """Pinned with no multi-point turn out: the bump marks within `WALLED_IN` m are
         evidence, not walls (a wagon's knock while turning reads as a bump ahead), and the
-        robot stands where it does: they are forgotten, once per spot (`PINNED_SPOT` m).
-        True if any were."""
-        if _same_spot(s, self._unpinned_at):
+        robot stands where it does: they are forgotten, once per spot (`PINNED_SPOT` m), and
+        there again only once a mark was laid near it since. True if any were."""
+        here = [t for x, y, t in self._unpinned_at if _same_spot(s, ((x, y),))]
+        if here and not any(
+            t > max(here) and math.hypot(bx - s.x, by - s.y) <= WALLED_IN
+            for (bx, by), t in zip(self.nav.bumps, self.nav.bump_times, strict=True)
+        ):
             return False
-        self._unpinned_at.append((s.x, s.y))
+        self._unpinned_at.append((s.x, s.y, s.t))
         if self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) == 0:
             return False
         self.skipped.append((round(s.t, 1), "pinned by its own bump marks"))
@@ -1646,6 +1653,13 @@ class AreaCoverageController(Controller):
                     self._block_entry()
                     self._go_home(s)
                     return 0.0, 0.0
+                elif not _same_spot(s, self._forced_turn_at):
+                    # the same, with the dock out of reach for now: every plan from here
+                    # starts with this turn, and the robot got in here; turn anyway, slowly
+                    self.skipped.append((round(s.t, 1), "pinned: turns anyway"))
+                    self._forced_turn_at.append((s.x, s.y))
+                    self._turn_sign = math.copysign(1.0, err)
+                    self._turn_rate = FORCED_TURN_RATE
                 else:
                     self._cannot(s, "no room to turn the wagon round")
                     return 0.0, 0.0

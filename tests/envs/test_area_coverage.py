@@ -394,6 +394,9 @@ def test_a_pinned_robot_turns_where_the_wagon_has_room_at_the_pivots_margin_unti
 
 
 def test_a_robot_pinned_with_no_way_out_forgets_the_marks_round_it_once_per_spot(empty_room):
+    # ... and at that spot again only once a mark was laid there since
+    from dataclasses import replace
+
     from cye.envs.area_coverage import PINNED_SPOT
 
     ctrl, sense = _controller(empty_room, at=(5.7, 4.6))
@@ -401,9 +404,14 @@ def test_a_robot_pinned_with_no_way_out_forgets_the_marks_round_it_once_per_spot
     assert ctrl._forget_pinning_marks(sense)
     assert empty_room.nav.bumps == []
     assert ctrl.skipped[-1][1] == "pinned by its own bump marks"
-    empty_room.nav.add_bump(5.4, 4.45)  # felt again from the same spot: it is there
-    assert not ctrl._forget_pinning_marks(replace_pose(sense, 5.7 - 0.5 * PINNED_SPOT, 4.6, 0))
-    assert len(empty_room.nav.bumps) == 1
+    later = replace_pose(sense, 5.7 - 0.5 * PINNED_SPOT, 4.6, 0)
+    assert not ctrl._forget_pinning_marks(later)  # nothing new: it forgot them here before
+    empty_room.nav.now = sense.t + 5.0
+    empty_room.nav.add_bump(5.4, 4.45)  # felt again since: evidence again, forgotten again
+    assert ctrl._forget_pinning_marks(replace(later, t=sense.t + 5.0))
+    assert empty_room.nav.bumps == []
+    empty_room.nav.add_bump(6.0, 4.6)  # laid then, but more than WALLED_IN m off: kept
+    assert not ctrl._forget_pinning_marks(replace(later, t=sense.t + 6.0))
 
 
 def test_a_robot_its_own_bump_marks_wall_in_forgets_them_instead_of_every_pass(empty_room):

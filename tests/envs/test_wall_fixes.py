@@ -367,3 +367,28 @@ def test_a_fix_trip_that_fixed_nothing_sends_the_next_one_to_the_dock():
     ctrl._re_zero(uncertain, ctrl.rehome_sigma)
     assert ctrl._homing and ctrl.steps[-1] == ("docked",)
     env.close()
+
+
+def test_pinned_with_the_dock_out_of_reach_it_turns_anyway_slowly_once_per_spot():
+    # every plan from the spot starts with this turn: without it the replans run out there
+    from cye.envs.area_coverage import FORCED_TURN_RATE, PINNED_SPOT
+
+    env, ctrl, s = _covering_empty_room((3.0, 2.5, 0.0))
+    ctrl._way_round = lambda *a: None
+    ctrl._reposition = lambda *a: None
+    ctrl._multi_point_turn = lambda *a: None
+    ctrl._forget_pinning_marks = lambda *a: False
+    ctrl._forced = 2
+    ctrl._home_hold = s.t + 30.0  # the dock is out of reach for now
+    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", math.pi / 2), 0.0
+    v, omega = ctrl._turn(s)
+    assert ctrl.skipped[-1][1] == "pinned: turns anyway" and not ctrl._homing
+    assert v == 0.0 and 0.0 < omega <= FORCED_TURN_RATE  # the short way, slowly
+    # pinned there again: it has turned anyway there once; the pass cannot be entered
+    replans = ctrl.replans
+    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", -math.pi / 2), 0.0
+    ctrl._turn_rate = 1.5
+    ctrl._turn(replace(s, x=s.x + 0.5 * PINNED_SPOT))
+    assert ctrl.skipped[-1][1] == "no room to turn the wagon round"
+    assert ctrl.replans == replans + 1
+    env.close()
