@@ -281,20 +281,47 @@ def test_the_crawl_into_a_wall_drives_most_of_the_way_and_crawls_the_last_of_it(
     env.close()
 
 
-def test_a_robot_pinned_where_it_cannot_turn_goes_to_the_dock_instead_of_replanning_in_place():
+def _pinned_in_the_open():
+    """A robot turning to face north where it cannot: no way round, no spot along the
+    heading, no multi-point turn, no marks to forget, and it has backed out as often as it
+    may."""
+    from cye.envs.area_coverage import MAX_BACK_OUTS
+
     env, ctrl, s = _covering_empty_room((3.0, 2.5, 0.0))
-    # no way round, no spot along the heading, no multi-point turn, no marks to forget, and
-    # it has backed out as often as it may
     ctrl._way_round = lambda *a: None
     ctrl._reposition = lambda *a: None
     ctrl._multi_point_turn = lambda *a: None
     ctrl._forget_pinning_marks = lambda *a: False
-    ctrl._forced = 2
-    replans = ctrl.replans
+    ctrl._forced = MAX_BACK_OUTS
     ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", math.pi / 2), 0.0
+    return env, ctrl, s
+
+
+def test_a_robot_pinned_where_it_cannot_turn_goes_to_the_dock_instead_of_replanning_in_place():
+    env, ctrl, s = _pinned_in_the_open()
+    replans = ctrl.replans
     ctrl._turn(s)
     assert ctrl.skipped[-1][1] == "pinned: to the dock"
     assert ctrl._homing and ("docked",) in ctrl.steps and ctrl.replans == replans
+    env.close()
+
+
+def test_pinned_with_the_dock_out_of_reach_it_turns_anyway_slowly_once_per_spot():
+    # every plan from the spot starts with this turn: without it the replans run out there
+    from cye.envs.area_coverage import FORCED_TURN_RATE, PINNED_SPOT, TURN_RATE
+
+    env, ctrl, s = _pinned_in_the_open()
+    ctrl._home_hold = s.t + 30.0  # the dock is out of reach for now
+    v, omega = ctrl._turn(s)
+    assert ctrl.skipped[-1][1] == "pinned: turns anyway" and not ctrl._homing
+    assert v == 0.0 and 0.0 < omega <= FORCED_TURN_RATE  # the short way, slowly
+    # pinned there again: it has turned anyway there once; the pass cannot be entered
+    replans = ctrl.replans
+    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", -math.pi / 2), 0.0
+    ctrl._turn_rate = TURN_RATE
+    ctrl._turn(replace(s, x=s.x + 0.5 * PINNED_SPOT))
+    assert ctrl.skipped[-1][1] == "no room to turn the wagon round"
+    assert ctrl.replans == replans + 1
     env.close()
 
 
@@ -366,29 +393,4 @@ def test_a_fix_trip_that_fixed_nothing_sends_the_next_one_to_the_dock():
     ctrl.tick(s, env.decision_period)
     ctrl._re_zero(uncertain, ctrl.rehome_sigma)
     assert ctrl._homing and ctrl.steps[-1] == ("docked",)
-    env.close()
-
-
-def test_pinned_with_the_dock_out_of_reach_it_turns_anyway_slowly_once_per_spot():
-    # every plan from the spot starts with this turn: without it the replans run out there
-    from cye.envs.area_coverage import FORCED_TURN_RATE, PINNED_SPOT
-
-    env, ctrl, s = _covering_empty_room((3.0, 2.5, 0.0))
-    ctrl._way_round = lambda *a: None
-    ctrl._reposition = lambda *a: None
-    ctrl._multi_point_turn = lambda *a: None
-    ctrl._forget_pinning_marks = lambda *a: False
-    ctrl._forced = 2
-    ctrl._home_hold = s.t + 30.0  # the dock is out of reach for now
-    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", math.pi / 2), 0.0
-    v, omega = ctrl._turn(s)
-    assert ctrl.skipped[-1][1] == "pinned: turns anyway" and not ctrl._homing
-    assert v == 0.0 and 0.0 < omega <= FORCED_TURN_RATE  # the short way, slowly
-    # pinned there again: it has turned anyway there once; the pass cannot be entered
-    replans = ctrl.replans
-    ctrl.phase, ctrl.step, ctrl._turn_sign = "turn", ("turn", -math.pi / 2), 0.0
-    ctrl._turn_rate = 1.5
-    ctrl._turn(replace(s, x=s.x + 0.5 * PINNED_SPOT))
-    assert ctrl.skipped[-1][1] == "no room to turn the wagon round"
-    assert ctrl.replans == replans + 1
     env.close()
