@@ -903,11 +903,10 @@ class AreaCoverageController(Controller):
         robot stands where it does: they are forgotten, once per spot (`PINNED_SPOT` m), and
         there again only once a mark was laid near it since. True if any were."""
         here = [t for x, y, t in self._unpinned_at if _same_spot(s, ((x, y),))]
-        if here and not any(
-            t > max(here) and math.hypot(bx - s.x, by - s.y) <= WALLED_IN
-            for (bx, by), t in zip(self.nav.bumps, self.nav.bump_times, strict=True)
-        ):
-            return False
+        if here:
+            newest = self.nav.newest_bump_near(s.x, s.y, WALLED_IN)
+            if newest is None or newest <= max(here):
+                return False
         self._unpinned_at.append((s.x, s.y, s.t))
         if self.nav.forget_bumps_near(s.x, s.y, WALLED_IN) == 0:
             return False

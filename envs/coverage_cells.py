@@ -342,7 +342,7 @@ def side_passes(
     rings += [(hull.exterior, hull, False) for hull in island_hulls(free, island_gap)]
     out: list[EdgePass] = []
     for d in offsets:
-        allowed = free.buffer(-(d - 0.005), quad_segs=8)
+        allowed = _centre_room(free, d)
         if allowed.is_empty:
             continue
         for ring, poly, inside in rings:
@@ -384,6 +384,12 @@ def island_hulls(free: BaseGeometry, gap: float) -> list[BaseGeometry]:
         if len(members) >= 2:
             out.append(shapely.union_all(members).convex_hull)
     return out
+
+
+def _centre_room(free: BaseGeometry, offset: float) -> BaseGeometry:
+    """Where the robot's centre may be to keep `offset` m from everything outside `free`
+    (5 mm to spare, for an edge that lies on a grid line)."""
+    return free.buffer(-(offset - 0.005), quad_segs=8)
 
 
 def _clipped(
@@ -493,15 +499,12 @@ def wall_runs(
     if (known_free is None) != (marked_end_clearance is None):
         raise ValueError("known_free and marked_end_clearance go together: give both or neither")
     free = free_space_of(grid) if free is None else free
-    allowed = free.buffer(-(offset - 0.005), quad_segs=8)
+    allowed = _centre_room(free, offset)
     if allowed.is_empty:
         return []
     marked = None
     if known_free is not None and marked_end_clearance is not None:
-        marked = (
-            known_free.buffer(-(offset - 0.005), quad_segs=8),
-            max(marked_end_clearance - offset, 0.0),
-        )
+        marked = (_centre_room(known_free, offset), max(marked_end_clearance - offset, 0.0))
     out: list[WallRun] = []
     for face in faces:
         n = face.inward

@@ -113,6 +113,15 @@ class Navigator:
         self.bumps, self.bump_times = list(bumps), list(times)
         self.version += 1
 
+    def newest_bump_near(self, x: float, y: float, radius: float) -> float | None:
+        """When the newest bump within `radius` m of (x, y) was laid (s), or None if none is."""
+        times = [
+            t
+            for b, t in zip(self.bumps, self.bump_times, strict=True)
+            if (b[0] - x) ** 2 + (b[1] - y) ** 2 <= radius**2
+        ]
+        return max(times, default=None)
+
     def forget_bumps_near(self, x: float, y: float, radius: float) -> int:
         """Forget the bumps within `radius` m of (x, y); returns how many. For a goal blocked
         only by bumps (`check_goal`), and for a robot its own marks wall in: it stands there,

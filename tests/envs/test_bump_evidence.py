@@ -35,6 +35,18 @@ def test_bumps_are_forgotten_after_their_memory(nav):
     assert nav.bumps == [] and not nav.grid.is_occupied(2.0, 1.0)
 
 
+def test_the_newest_bump_near_a_spot_is_the_latest_laid_within_reach(nav):
+    assert nav.newest_bump_near(2.0, 1.0, 1.0) is None  # none laid
+    nav.tick(10.0, 4.0, 4.0)
+    nav.add_bump(2.0, 1.0)
+    nav.tick(20.0, 4.0, 4.0)
+    nav.add_bump(2.5, 1.0)
+    nav.add_bump(3.5, 2.5)  # laid then too, but out of reach
+    assert nav.newest_bump_near(2.0, 1.0, 1.0) == 20.0
+    assert nav.newest_bump_near(2.0, 1.0, 0.3) == 10.0
+    assert nav.newest_bump_near(0.5, 4.0, 1.0) is None
+
+
 def test_a_bump_is_contradicted_by_the_robot_standing_where_it_was_marked(nav):
     nav.add_bump(2.0, 1.0)
     nav.add_bump(4.0, 1.0)
