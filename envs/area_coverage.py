@@ -284,8 +284,8 @@ PASS_BAND, MIN_PASS_GAIN = 0.205, 0.1
 CONTROL_STEPS = ("next", "replan", "rehome", "check", "leave", "lost", "resume")
 #: Speed (m/s) of the short straight hops between lanes.
 HOP_SPEED = 0.3
-#: A bump felt while steering faster than this (rad/s) is taken for the wagon's swing, not
-#: for something ahead.
+#: A bump felt while steering faster than this (rad/s) is taken for the turn's (a chassis
+#: corner or the swinging wagon meeting something), not for something straight ahead.
 WAGON_BUMP_OMEGA = 0.5
 #: After a bump the robot reverses this long (s) at this speed (m/s): pushing the towed wagon
 #: back far would jackknife it.
@@ -1475,8 +1475,9 @@ class AreaCoverageController(Controller):
         something new: put it on the map and plan the round again. A bump the known map
         explains (a wall) means the pose is off: re-home (brushing the wall an edge run follows:
         leave it at a slant instead; a wall run, 2 cm off a wall it was just fixed against,
-        re-homes). Turning in place or on a tight arc (the wagon swung
-        into something): nothing ahead to mark; drop the pass."""
+        re-homes). Turning in place or on a tight arc (a chassis corner, 0.24 m from the
+        centre, or the swinging wagon met something, where the bump does not say): nothing to
+        mark; drop the pass."""
         if not self._count("bumps", s.t):
             return 0.0, 0.0
         # what it was doing, not how the impact spun it: a corner clipped driving straight
@@ -1503,7 +1504,7 @@ class AreaCoverageController(Controller):
             else:
                 after = ("rehome",)
         elif turning or (self.phase == "drive" and self.step[0] == "path"):
-            # most likely the swinging wagon: nothing ahead to put on the map
+            # a chassis corner or the swinging wagon: where, the bump does not say
             self.skipped.append((round(s.t, 1), "bumps while turning"))
             if self.step is not None and self.step[0] == "turn" and self.step[2:3] == ("lone",):
                 self._pivot_bumped_at.append((s.x, s.y))
