@@ -50,29 +50,34 @@ back) to the heading where both keep the wagon off the map by the multi-point tu
 "lone pivot": planned on the trailer model to the centimetre, it is not tried again where one
 bumped).
 
-A bump always makes the robot back off a little first. Driving ahead into something new, it puts
-it on its map (`Navigator.add_bump`) and plans the round again; a bump the known map explains (a
-wall) says the pose is off: the robot puts it right (two wall fixes, or the dock: below); a bump
-while turning (the swinging wagon) drops that way into the pass for the round, and a second one
-where the first came makes the robot back out of the spot first (every plan from there turns
-there). Which of the two a bump is, the robot tells by what it was doing (the turn rate it
-asked for), not by how fast the impact spun it: a corner clipped driving straight yaws the
-robot like a turn. Replans are bounded: `max_replans`
-(12) in a row without the swept floor growing leave the rest of a round to the next ones; in the
-last round they begin the rounds again from the dock (the way there gets the robot out of where
-it is stuck: a pocket it cannot turn in), at most `max_restarts` (2) times and while
-`RESTART_SHARE` of the reachable floor is left, and else end the run; `max_total_replans` (150)
-in all end it; halfway through a run of fruitless ones the robot goes home and starts afresh
-from there (if its pose has drifted half-way to the re-homing bound: otherwise the trip
-re-zeroes nothing). A pass driven to its end that swept next to nothing new (its band lies where
-the trailing nozzle cannot get) is not planned again in its round. Backing out of a spot never
-pushes the wagon into what the map has behind it: with no room behind, the robot goes ahead
-instead (`_room_behind`; the short back-off after a bump stays), and a bump while reversing
-(the wagon behind meeting what the map lacks) ends the reverse where it came: pushing on
-jackknifes the wagon and slips the wheels, and the pose with them. A robot its own bump marks cut
-off from the room (no path to a pass, nor to the dock) forgets the marks round it, as one
-replan, instead of counting every pass as unreachable. So a robot boxed in by obstacles ends,
-partial, instead of trying forever.
+A bump always makes the robot back off a little first. Driving ahead into something new, it puts it
+on its map (`Navigator.add_bump`) and plans the round again; on a cell's lane it backs off further,
+until the chassis' corners clear what it touched (`LANE_BACKOFF`), and the cell's next lanes on
+this side of the find come first (`order_passes`' `carry_on`): the nearest-first order alone took
+the robot round to the piece beyond, and back for the pieces on this side one by one. A bump the
+known map explains (a wall) says the pose is off: the robot puts it right (two wall fixes, or the
+dock: below). A bump while turning (a chassis corner or the swinging wagon met something) drops
+that way into the pass for the round, and a second one where the first came makes the robot back
+out of the spot first (every plan from there turns there); but one turning at a lane's end, by the
+face the lane ran up to, is most likely a corner meeting that face with the pose off along the
+lane, and a wall fix against it puts the pose right before the robot turns again (`_lane_end_fix`).
+Whether a bump came turning or driving ahead, the robot tells by what it was doing (the turn rate
+it asked for), not by how fast the impact spun it: a corner clipped driving straight yaws the robot
+like a turn. Replans are bounded: `max_replans` (12) in a row without the swept floor growing leave
+the rest of a round to the next ones; in the last round they begin the rounds again from the dock
+(the way there gets the robot out of where it is stuck: a pocket it cannot turn in), at most
+`max_restarts` (2) times and while `RESTART_SHARE` of the reachable floor is left, and else end the
+run; `max_total_replans` (150) in all end it; halfway through a run of fruitless ones the robot
+goes home and starts afresh from there (if its pose has drifted half-way to the re-homing bound:
+otherwise the trip re-zeroes nothing). A pass driven to its end that swept next to nothing new (its
+band lies where the trailing nozzle cannot get) is not planned again in its round. Backing out of a
+spot never pushes the wagon into what the map has behind it: with no room behind, the robot goes
+ahead instead (`_room_behind`; the short back-off after a bump stays), and a bump while reversing
+(the wagon behind meeting what the map lacks) ends the reverse where it came: pushing on jackknifes
+the wagon and slips the wheels, and the pose with them. A robot its own bump marks cut off from the
+room (no path to a pass, nor to the dock) forgets the marks round it, as one replan, instead of
+counting every pass as unreachable. So a robot boxed in by obstacles ends, partial, instead of
+trying forever.
 
 **Re-homing**: before every lane and pass the pose uncertainty the env propagates
 (`cye.envs.pose_uncertainty`) is checked; past `rehome_sigma` (m) or `rehome_heading` (rad), or
@@ -281,7 +286,7 @@ EDGE_BAND, MIN_NEEDED = 0.24, 0.25
 #: about as much as a pass that sweeps many times more.
 PASS_BAND, MIN_PASS_GAIN = 0.205, 0.1
 #: Steps that are decisions, taken on the next tick (after a back-off, an escape, a fix trip).
-CONTROL_STEPS = ("next", "replan", "rehome", "check", "leave", "lost", "resume")
+CONTROL_STEPS = ("next", "replan", "carry_on", "rehome", "check", "leave", "lost", "resume")
 #: Speed (m/s) of the short straight hops between lanes.
 HOP_SPEED = 0.3
 #: A bump felt while steering faster than this (rad/s) is taken for the turn's (a chassis
@@ -291,6 +296,11 @@ WAGON_BUMP_OMEGA = 0.5
 #: back far would jackknife it.
 BACKOFF_TIME = 0.5
 BACKOFF_SPEED = 0.12
+#: After a bump ahead on a lane into something new, it reverses this far (m) instead, along
+#: the lane it just swept (within this long, s): the chassis' front corners (0.24 m from the
+#: centre) then clear the spot it touched (`CHASSIS_FRONT` ahead of the centre) by 3 cm, and
+#: the turn into the next lane does not clip what it found.
+LANE_BACKOFF, LANE_BACKOFF_TIME = 0.15, 3.0
 #: The drive slews from ahead to reverse within this (s): a bump sooner is not from behind.
 REVERSE_SLEW = 0.5
 #: Where the robot looks for a dock that did not take it: offsets (m; along the dock's heading,
@@ -388,6 +398,7 @@ class AreaCoverageController(Controller):
         self._forced_turn_at: list[tuple[float, float]] = []  # where it turned anyway
         self._pivot_bumped_at: list[tuple[float, float]] = []  # where a lone pivot bumped
         self._turn_bump_at: tuple[float, float] | None = None  # where it last bumped turning
+        self._lane_end: float | None = None  # heading of the lane just ended, till the next
         self.round = -1
         self.plan: list[tuple[Any, Any]] = []
         self.current: Any = None
@@ -417,6 +428,7 @@ class AreaCoverageController(Controller):
         self._steering = 0.0  # the turn rate (rad/s) the follower asked for last
         self._backing = False  # reversing, the robot is under way backwards
         self._reverse_from = 0.0  # when the reverse began
+        self._reverse_at = (0.0, 0.0)  # and where
         self.skipped: list[tuple[float, str]] = []  # (time, why) of every pass dropped
         self._target, self._reachable = self._target_cells(s)
         if self.status is PrimitiveStatus.FAILED:
@@ -548,9 +560,15 @@ class AreaCoverageController(Controller):
     def _still_needed(self, path: np.ndarray) -> bool:
         return still_needed(path, self._need, self.nav.grid, EDGE_BAND) >= MIN_NEEDED
 
-    def _replan(self, s: Sense, start: tuple[float, float] | None = None) -> None:
-        """Plan the current round again for what is left (ordered from `start`, default: here)
-        and go on with it."""
+    def _replan(
+        self,
+        s: Sense,
+        start: tuple[float, float] | None = None,
+        carry_on: np.ndarray | None = None,
+    ) -> None:
+        """Plan the current round again for what is left (ordered from `start`, default: here;
+        first the cell that carries on with the lane `carry_on`, if one does:
+        `order_passes`) and go on with it."""
         if self._restart:  # the last round stalled: out of the spot by the dock, then afresh
             self._restart = False
             self.round, self.plan = -1, []
@@ -563,7 +581,7 @@ class AreaCoverageController(Controller):
             return
         here = (s.x, s.y) if start is None else start
         passes = self._passes(ROUNDS[self.round]) if self.round >= 0 else []
-        self.plan = order_passes(passes, here, self._blocked)
+        self.plan = order_passes(passes, here, self._blocked, carry_on=carry_on)
         self._advance(s)
 
     def _count(self, why: str, t: float) -> bool:
@@ -678,7 +696,8 @@ class AreaCoverageController(Controller):
 
     def _lane_done(self, s: Sense) -> None:
         self._forced = 0
-        self.lanes.pop(0)
+        done = self.lanes.pop(0)
+        self._lane_end = _heading(*done)
         if not self.lanes:
             self._pass_done(s)
             return
@@ -808,7 +827,7 @@ class AreaCoverageController(Controller):
             return
         if kind == "reverse":
             self.phase = "reverse"
-            self._backing, self._reverse_from = False, s.t
+            self._backing, self._reverse_from, self._reverse_at = False, s.t, (s.x, s.y)
             self._until = s.t + step[1]
             return
         if kind == "back_out":
@@ -824,6 +843,7 @@ class AreaCoverageController(Controller):
             return
         if kind == "sweep":
             self.phase = "sweep"
+            self._lane_end = None
             if self.lanes:
                 self.follower = LaneFollower(self.lanes[0], self.limits)
             else:
@@ -1149,15 +1169,17 @@ class AreaCoverageController(Controller):
         return None
 
     # ------------------------------------------------------------------ wall fixes
-    def _wall_touch(self, s: Sense, always: bool = False) -> list[tuple[Any, ...]]:
+    def _wall_touch(
+        self, s: Sense, always: bool = False, direction: float | None = None
+    ) -> list[tuple[Any, ...]]:
         """Steps of a wall fix from here (module doc), or none: the heading is still good enough
         (unless `always`), or no face (a room wall, a side of furniture) stands squarely ahead
-        with nothing on the map before it."""
+        (or towards `direction`) with nothing on the map before it."""
         if not self.faces or (
             not always and s.heading_sigma <= TOUCH_SHARE * self.rehome_heading
         ):
             return []
-        ahead = self._wall_ahead(s.x, s.y, s.theta)
+        ahead = self._wall_ahead(s.x, s.y, s.theta if direction is None else direction)
         if ahead is None:
             return []
         heading, axis, face, reach = ahead
@@ -1165,6 +1187,16 @@ class AreaCoverageController(Controller):
         if not self._clear_before(s.x, s.y, heading, reach):
             return []
         return [("turn", heading), ("touch", heading, axis, face - sign * CHASSIS_FRONT, reach)]
+
+    def _lane_end_fix(self, s: Sense) -> list[tuple[Any, ...]]:
+        """Steps of a wall fix against the face the lane just ended by (`_wall_touch`), once per
+        lane end, or none: a bump turning there is most likely a chassis corner (0.24 m from the
+        centre) meeting that face, the pose off along the lane by more than the margin the
+        lanes leave the corners (a fix that meets something sooner fixes nothing: `_touch`)."""
+        heading, self._lane_end = self._lane_end, None
+        if heading is None or not self.lanes or self._homing:
+            return []
+        return self._wall_touch(s, always=True, direction=heading)
 
     def _clear_before(self, x: float, y: float, heading: float, reach: float) -> bool:
         """Whether the map has nothing in the chassis' width from its front, at (x, y) facing
@@ -1477,7 +1509,7 @@ class AreaCoverageController(Controller):
         leave it at a slant instead; a wall run, 2 cm off a wall it was just fixed against,
         re-homes). Turning in place or on a tight arc (a chassis corner, 0.24 m from the
         centre, or the swinging wagon met something, where the bump does not say): nothing to
-        mark; drop the pass."""
+        mark; drop the pass (at a lane's end, by the face it ran up to: a wall fix first)."""
         if not self._count("bumps", s.t):
             return 0.0, 0.0
         # what it was doing, not how the impact spun it: a corner clipped driving straight
@@ -1503,6 +1535,13 @@ class AreaCoverageController(Controller):
                 after = ("lost",)
             else:
                 after = ("rehome",)
+        elif turning and (fix := self._lane_end_fix(s)):
+            # the turn at a lane's end clipped the face the lane ran up to: the pose is off
+            # along the lane. A wall fix against that face puts it right, and then the turn
+            lane = self.lanes[0]
+            steps = [*fix, ("entry", lane[0], _heading(*lane)), ("sweep",)]
+            self._run(s, [("reverse", BACKOFF_TIME), *steps])
+            return -BACKOFF_SPEED, 0.0
         elif turning or (self.phase == "drive" and self.step[0] == "path"):
             # a chassis corner or the swinging wagon: where, the bump does not say
             self.skipped.append((round(s.t, 1), "bumps while turning"))
@@ -1523,6 +1562,11 @@ class AreaCoverageController(Controller):
             edge = self.phase == "sweep" and self.edge_path is not None
             new = self.nav.add_bump(*ahead, robot=(s.x, s.y) if edge else None)
             can_home = self._can_home(s.t)
+            if new and self.phase == "sweep" and len(self.lanes) > 1:
+                # on a cell's lane: its next lane, on this side of what it found, next
+                back = ("reverse", LANE_BACKOFF_TIME, LANE_BACKOFF)
+                self._run(s, [back, ("carry_on", self.lanes[1])])
+                return -BACKOFF_SPEED, 0.0
             if new:
                 after = ("replan",)
             elif self.phase == "sweep" and self.edge_path is not None:
@@ -1566,6 +1610,9 @@ class AreaCoverageController(Controller):
             elif kind == "replan":
                 if not self._stuck(s):
                     self._replan(s)
+            elif kind == "carry_on":
+                if not self._stuck(s):
+                    self._replan(s, carry_on=self.step[1])
             else:
                 self._go_home(s)
             return 0.0, 0.0
@@ -1576,7 +1623,7 @@ class AreaCoverageController(Controller):
             # behind backing into something; one sooner is the drive still pushing ahead while
             # it slews round. Stop there and go on
             self._backing |= s.v < -0.5 * BACKOFF_SPEED or s.t >= self._reverse_from + REVERSE_SLEW
-            if s.t < self._until and not (s.bumped and self._backing):
+            if s.t < self._until and not (s.bumped and self._backing) and not self._backed(s):
                 return -BACKOFF_SPEED, 0.0
             self._next_step(s)
             return 0.0, 0.0
@@ -1608,6 +1655,13 @@ class AreaCoverageController(Controller):
                     self._next_step(s)
             return v, omega
         return 0.0, 0.0
+
+    def _backed(self, s: Sense) -> bool:
+        """Whether a reverse step with a distance (its third item) has backed that far."""
+        if self.step is None or len(self.step) < 3:
+            return False
+        dx, dy = s.x - self._reverse_at[0], s.y - self._reverse_at[1]
+        return -(dx * math.cos(s.theta) + dy * math.sin(s.theta)) >= self.step[2]
 
     def _turn(self, s: Sense) -> tuple[float, float]:
         """Turn in place to the step's heading, the way the wagon has room for, then rest."""

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
@@ -60,6 +61,9 @@ MIN_RUN = 0.25
 SAMPLE = 0.05
 #: How far (m) past a clipped run's end it looks for what stopped it.
 PAST_END = 0.03
+#: A cell carrying on with a lane (`order_passes`) is entered no more than this (m) behind
+#: where the robot stands, along the lane's heading (beyond that: past what it ran into).
+CARRY_ON_BEHIND = 0.3
 
 
 @dataclass(frozen=True)
@@ -726,11 +730,20 @@ def order_passes(
     start: Sequence[float],
     avoid: Sequence[Sequence[float]] = (),
     avoid_radius: float = 0.3,
+    carry_on: np.ndarray | None = None,
+    carry_on_reach: float = 2.0,
 ) -> list[tuple[Pass, np.ndarray | tuple[np.ndarray, ...]]]:
     """Greedy order: from `start`, always the pass (and way of driving it) whose entry is
     nearest to where the previous one ended. Ways of driving a pass that enter it within
     `avoid_radius` of a point in `avoid` (where the robot could not turn in) are not used; a
-    pass with no other way is left out. Returns (pass, variant) pairs."""
+    pass with no other way is left out. Returns (pass, variant) pairs.
+
+    With a `carry_on` lane (the next lane of a cell whose lane ran into something new), the
+    first pass is the cell that carries on with it on the robot's side of what it found, where
+    there is one: the way of driving a cell whose first lane runs along the `carry_on` lane's
+    heading and is entered within `carry_on_reach` of `start`, not beyond it (the nearest
+    such). The nearest-first order alone would as soon take the robot round to the cell's
+    piece beyond the find, and the pieces back on this side later, one by one."""
     blocked = np.asarray(avoid, dtype=float).reshape(-1, 2)
 
     def usable(v: np.ndarray | tuple[np.ndarray, ...]) -> bool:
@@ -741,6 +754,10 @@ def order_passes(
     left = [(p, vs) for p, vs in left if vs]
     here = np.asarray(start, dtype=float)
     out = []
+    first = None if carry_on is None else _carrying_on(left, carry_on, here, carry_on_reach)
+    if first is not None:
+        out.append((left.pop(first[0])[0], first[1]))
+        here = entry_exit(first[1])[1]
     while left:
         best = None
         for i, (_, variants) in enumerate(left):
@@ -754,6 +771,26 @@ def order_passes(
         out.append((left.pop(i)[0], v))
         here = entry_exit(v)[1]
     return out
+
+
+def _carrying_on(
+    left: list[tuple[Pass, list[Any]]], lane: np.ndarray, start: np.ndarray, reach: float
+) -> tuple[int, tuple[np.ndarray, ...]] | None:
+    """(index in `left`, variant) of the cell that carries on with `lane` (`order_passes`)."""
+    lane = np.asarray(lane, dtype=float)
+    u = (lane[1] - lane[0]) / max(float(np.hypot(*(lane[1] - lane[0]))), 1e-9)
+    best: tuple[float, int, tuple[np.ndarray, ...]] | None = None
+    for i, (p, variants) in enumerate(left):
+        if not isinstance(p, Cell):
+            continue
+        for v in variants:
+            a, b = v[0]
+            if float(np.dot(b - a, u)) <= 0.0 or float(np.dot(a - start, u)) < -CARRY_ON_BEHIND:
+                continue  # driven the other way, or entered beyond what the lane ran into
+            d = float(np.hypot(*(a - start)))
+            if d <= reach and (best is None or d < best[0]):
+                best = (d, i, v)
+    return None if best is None else (best[1], best[2])
 
 
 def target_region(rect: Sequence[float], grow: float) -> BaseGeometry:

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from cye.envs.area_coverage import BACKOFF_SPEED, ROUNDS, TURN_TOLERANCE
+from cye.envs.area_coverage import BACKOFF_SPEED, CHASSIS_FRONT, ROUNDS, TURN_TOLERANCE
 from cye.envs.rollout import run_primitive
 from cye.types import AreaCoverage, PrimitiveStatus, Vacuum
 
@@ -469,6 +469,73 @@ def test_a_corner_clipped_driving_straight_goes_on_the_map_though_the_impact_spi
     ctrl._steering = 1.0
     ctrl._bumped(replace(sense, omega=1.2, bumped=True))
     assert empty_room.nav.bumps == []
+    assert ctrl.skipped[-1][1] == "bumps while turning"
+
+
+def test_a_lane_run_into_something_new_backs_off_clear_of_it_and_its_cell_carries_on_this_side(
+    empty_room,
+):
+    from dataclasses import replace
+
+    from cye.envs.area_coverage import LANE_BACKOFF
+
+    ctrl, sense = _controller(empty_room, at=(3.0, 2.5))
+    assert len(ctrl.lanes) > 1  # sweeping the lanes round's first cell
+    ctrl.phase, ctrl.step = "sweep", ("sweep",)
+    ctrl._steering = 0.0
+    next_lane = ctrl.lanes[1]
+    ctrl._bumped(replace(sense, bumped=True))
+    (mark,) = empty_room.nav.bumps
+    assert ctrl.step[0] == "reverse" and ctrl.steps[0][0] == "carry_on"
+    # it backs off until the chassis' corners clear the spot it touched, however slowly the
+    # drive gets under way backwards with the wagon behind
+    slow = replace(sense, t=sense.t + 2.0, x=3.0 - 0.5 * LANE_BACKOFF, v=-0.05)
+    assert ctrl.tick(slow, 0.1) == (-BACKOFF_SPEED, 0.0)
+    backed = replace(sense, t=sense.t + 2.1, x=3.0 - LANE_BACKOFF - 0.01, v=-0.05)
+    assert ctrl.tick(backed, 0.1) == (0.0, 0.0) and ctrl.step[0] == "carry_on"
+    ctrl.tick(backed, 0.1)
+    # the cell's next lane on this side of the mark comes next, running away from it
+    heading = math.atan2(*(next_lane[1] - next_lane[0])[::-1])
+    lane = ctrl.lanes[0]
+    assert abs(math.atan2(*(lane[1] - lane[0])[::-1]) - heading) < 1e-6
+    assert np.sign(mark[0] - lane[0][0]) == np.sign(mark[0] - backed.x)  # not beyond it
+    assert math.hypot(*(lane[0] - (backed.x, backed.y))) < 2.0
+
+
+def test_a_lane_end_turn_that_clips_the_wall_ahead_fixes_the_pose_against_it_then_turns(
+    empty_room,
+):
+    from dataclasses import replace
+
+    from cye.envs.area_coverage import AreaCoverageController
+    from cye.envs.world import NOZZLE_OFFSET
+
+    # at a lane's end, believed 0.32 m off the east wall (6 m), the next lane back beside it
+    empty_room.reset(seed=0, options={"start": (5.68, 2.5, 0.0)})
+    sense = empty_room._sense(False)
+    ctrl = AreaCoverageController(
+        AreaCoverage(0.0, 0.0, 6.0, 5.0),
+        sense,
+        empty_room.nav,
+        empty_room.limits,
+        empty_room.lane_width,
+        NOZZLE_OFFSET,
+        walls=(0.0, 0.0, 6.0, 5.0),
+    )
+    ended, nxt = np.array([[0.32, 2.5], [5.68, 2.5]]), np.array([[5.68, 2.665], [0.32, 2.665]])
+    ctrl.lanes = [ended, nxt]
+    ctrl._lane_done(sense)
+    assert ctrl.step[0] == "turn"  # on to the next lane: first a turn in place
+    ctrl.phase = "turn"
+    ctrl._bumped(replace(sense, bumped=True))  # a chassis corner meets the wall: the pose is off
+    assert ctrl.step[0] == "reverse"
+    assert [step[0] for step in ctrl.steps] == ["turn", "touch", "entry", "sweep"]
+    assert ctrl.steps[0][1] == 0.0 and ctrl.steps[1][2:4] == (0, 6.0 - CHASSIS_FRONT)
+    assert np.array_equal(ctrl.steps[2][1], nxt[0])  # then the next lane, as it was to be
+    assert empty_room.nav.bumps == [] and ctrl.lanes[0] is nxt  # no mark, the pass goes on
+    # once per lane end: another bump turning there drops the way in, as any bump turning
+    ctrl.phase, ctrl.step = "turn", ("turn", 0.5 * math.pi)
+    ctrl._bumped(replace(sense, bumped=True))
     assert ctrl.skipped[-1][1] == "bumps while turning"
 
 

@@ -250,6 +250,25 @@ def test_passes_are_ordered_by_the_nearest_entry():
     assert order[1][0] is a and np.allclose(order[1][1][0], (5.0, 1.0))  # then from b's end
 
 
+def test_a_cell_whose_lane_ran_into_something_carries_on_this_side_of_it_first():
+    # the lane at y = 0.4 ran into a box at x = 3.3 and the robot backed off to x = 3.1: the
+    # cell's piece on this side (its next lanes running back) comes before the piece beyond,
+    # although the nearest entry is the piece beyond's
+    here = (3.1, 0.4)
+    this_side = Cell(((0.57, 0.5, 2.0, 0.3, 3.0), (0.73, 0.5, 2.0, 0.3, 3.0)), axis=0)
+    beyond = Cell(((0.4, 3.9, 5.6, 3.5, 5.7), (0.57, 3.9, 5.6, 3.5, 5.7)), axis=0)
+    assert order_passes([this_side, beyond], here)[0][0] is beyond
+    next_lane = np.array([[5.68, 0.57], [0.32, 0.57]])  # the cell's next lane, running back
+    order = order_passes([this_side, beyond], here, carry_on=next_lane)
+    assert [p for p, _ in order] == [this_side, beyond]
+    first = order[0][1][0]
+    assert np.allclose(first, [[2.39, 0.57], [0.3, 0.57]])  # its first lane runs back, too
+    # nothing on this side within reach: the nearest first, as before
+    far = Cell(((2.0, 0.5, 1.0, 0.3, 1.5),), axis=0)
+    order = order_passes([far, beyond], here, carry_on=next_lane, carry_on_reach=1.0)
+    assert order[0][0] is beyond
+
+
 def test_nothing_needed_means_no_passes():
     grid = room()
     need = np.zeros(grid.shape, dtype=bool)
